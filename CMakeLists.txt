@@ -1,0 +1,71 @@
+# sensVLA — top-level build.
+#
+# One static library per component folder under src/, one `sensvla` binary,
+# tests under tests/ (ctest labels unit, slow, interop, gpu), benchmarks under
+# bench/. Build against another LibTorch with -DCMAKE_PREFIX_PATH=<torch cmake dir>.
+cmake_minimum_required(VERSION 3.18)
+project(sensvla VERSION 0.1.0 LANGUAGES CXX C)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(SENSVLA_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SENSVLA_WERROR "Treat warnings in project code as errors" ON)
+option(SENSVLA_BUILD_TESTS "Build tests" ON)
+option(SENSVLA_BUILD_BENCH "Build benchmarks" ON)
+option(SENSVLA_BUILD_FUZZ "Build libFuzzer targets with clang (sub-build)" ON)
+# The GPU machine carries LibTorch but none of the Debian I/O libraries; the
+# model targets (core, vlm, lidar, policy, bench) must build without them.
+option(SENSVLA_MODEL_ONLY "Build only the model targets (no I/O libraries)" OFF)
+
+# Global so that every target compiles with identical flags and can share the PCH.
+add_compile_definitions(SENSVLA_VERSION="${PROJECT_VERSION}"
+                        SENSVLA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                        SENSVLA_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(SensvlaTargets)
+
+find_package(Torch REQUIRED)
+find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+message(STATUS "LibTorch ${Torch_VERSION} from ${Torch_DIR}")
+
+if(SENSVLA_ASAN)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize=vptr)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Precompiled torch header shared by every translation unit that needs torch.
+add_library(sensvla_pch OBJECT cmake/pch_anchor.cpp)
+target_link_libraries(sensvla_pch PUBLIC torch)
+target_precompile_headers(sensvla_pch PUBLIC src/core/pch.h)
+sensvla_warnings(sensvla_pch)
+
+add_subdirectory(src/core)
+foreach(component text io sim data vlm lidar policy train eval runtime)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/src/${component}/CMakeLists.txt)
+    add_subdirectory(src/${component})
+  endif()
+endforeach()
+
+if(NOT SENSVLA_MODEL_ONLY)
+  add_subdirectory(apps/sensvla)
+endif()
+
+if(SENSVLA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SENSVLA_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(SENSVLA_BUILD_FUZZ AND NOT SENSVLA_MODEL_ONLY)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,44 @@
+# sensVLA developer entry points. Each target installs what it needs (through
+# scripts/setup.sh), configures CMake with Ninja and builds.
+#
+#   make build        configure + build (RelWithDebInfo) into build/
+#   make test         build, then run every ctest (unit, slow, interop; gpu skips without CUDA)
+#   make test ASAN=1  AddressSanitizer/UBSan build in build-asan/, unit tests only
+#   make bench        build, then run the benchmarks in bench/
+#   CMAKE_ARGS=-DCMAKE_PREFIX_PATH=/path/to/torch/share/cmake  to use another LibTorch
+
+ASAN ?= 0
+ifeq ($(ASAN),1)
+BUILD ?= build-asan
+CMAKE_ARGS += -DSENSVLA_ASAN=ON -DSENSVLA_BUILD_FUZZ=OFF -DSENSVLA_BUILD_BENCH=OFF
+CTEST_ARGS ?= -L unit
+else
+BUILD ?= build
+CTEST_ARGS ?=
+endif
+JOBS ?= $(shell nproc)
+
+.PHONY: all setup configure build test bench clean
+
+all: build
+
+setup:
+	@bash scripts/setup.sh
+
+$(BUILD)/build.ninja: CMakeLists.txt
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_ARGS)
+
+configure: setup
+	@$(MAKE) --no-print-directory $(BUILD)/build.ninja
+
+build: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+
+bench: build
+	bash scripts/bench.sh $(BUILD)
+
+clean:
+	rm -rf build build-asan

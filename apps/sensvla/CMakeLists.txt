@@ -1,0 +1,15 @@
+find_package(CLI11 REQUIRED)
+# Each cmd_*.cpp registers one subcommand; a new command only adds its file.
+file(GLOB SENSVLA_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+add_executable(sensvla main.cpp ${SENSVLA_COMMANDS})
+target_include_directories(sensvla PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Link every component library that exists.
+foreach(lib sensvla_core sensvla_text sensvla_io sensvla_sim sensvla_data sensvla_vlm sensvla_lidar
+            sensvla_policy sensvla_train sensvla_eval sensvla_runtime)
+  if(TARGET ${lib})
+    target_link_libraries(sensvla PRIVATE ${lib})
+  endif()
+endforeach()
+target_link_libraries(sensvla PRIVATE CLI11::CLI11)
+target_precompile_headers(sensvla REUSE_FROM sensvla_pch)
+sensvla_warnings(sensvla)

@@ -1,0 +1,46 @@
+# Helpers that give every project target the same shape: include root at src/,
+# warnings as errors, the shared torch PCH for targets that use torch.
+
+function(sensvla_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(SENSVLA_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# sensvla_library(name [TORCH] SOURCES a.cpp ... [DEPS lib ...])
+# A static library for one component folder. TORCH links LibTorch and reuses
+# the precompiled torch header; without it the library stays torch-free.
+function(sensvla_library name)
+  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS})
+  if(ARG_TORCH)
+    target_link_libraries(${name} PUBLIC torch)
+    target_precompile_headers(${name} REUSE_FROM sensvla_pch)
+  endif()
+  sensvla_warnings(${name})
+endfunction()
+
+# sensvla_test(name [TORCH] SOURCES ... DEPS ... [LABELS unit ...])
+# A GoogleTest executable; every TEST becomes one ctest entry with the labels.
+function(sensvla_test name)
+  cmake_parse_arguments(ARG "TORCH" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/tests)
+  if(ARG_TORCH)
+    target_precompile_headers(${name} REUSE_FROM sensvla_pch)
+  endif()
+  sensvla_warnings(${name})
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 120)
+endfunction()
