@@ -71,8 +71,9 @@ void inspect(const InspectArgs& args) {
   }
 
   nlohmann::json metadata = nlohmann::json::object();
-  for (const auto& file : ckpt.files()) {
-    for (const auto& [k, v] : SafetensorsFile::open(file)->metadata()) metadata[k] = v;
+  for (const auto& path : ckpt.files()) {
+    auto file = SafetensorsFile::open(path);  // held: metadata() refers into it
+    for (const auto& [k, v] : file->metadata()) metadata[k] = v;
   }
 
   if (args.json) {
