@@ -28,6 +28,21 @@ double time_cat(const std::string& path) {
   return watch.seconds();
 }
 
+// Opens the file, asks for every tensor and reads every byte of each (as a
+// consumer copying weights to a device would), one thread.
+double time_read_all(const std::string& path, double* checksum) {
+  Stopwatch watch;
+  auto file = SafetensorsFile::open(path);
+  uint64_t acc = 0;
+  for (const auto& info : file->header().tensors) {
+    auto t = file->tensor(info.name);
+    const auto* words = static_cast<const uint64_t*>(t.data_ptr());
+    for (uint64_t i = 0; i < info.nbytes() / 8; ++i) acc ^= words[i];
+  }
+  *checksum = static_cast<double>(acc & 0xff);
+  return watch.seconds();
+}
+
 // Opens the file, asks for every tensor and reads one byte per page of each.
 double time_touch(const std::string& path, bool populate, double* checksum) {
   Stopwatch watch;
@@ -74,22 +89,26 @@ int main(int argc, char** argv) {
   const double bytes = static_cast<double>(std::filesystem::file_size(path));
   time_cat(path);  // warm the page cache for both readers
 
-  double best_cat = 1e9, best_touch = 1e9, best_populate = 1e9, checksum = 0;
+  double best_cat = 1e9, best_touch = 1e9, best_populate = 1e9, best_all = 1e9, checksum = 0;
   for (int r = 0; r < repeats; ++r) {
     best_cat = std::min(best_cat, time_cat(path));
     best_touch = std::min(best_touch, time_touch(path, false, &checksum));
     best_populate = std::min(best_populate, time_touch(path, true, &checksum));
+    best_all = std::min(best_all, time_read_all(path, &checksum));
   }
   std::filesystem::remove(path);
 
   const double gb = bytes / 1e9;
   double cat_rate = gb / best_cat, touch_rate = gb / best_touch, populate_rate = gb / best_populate;
+  double all_rate = gb / best_all;
   if (json) {
     nlohmann::json out = {{"bytes", bytes},
                           {"cat_gb_s", cat_rate},
                           {"touch_gb_s", touch_rate},
                           {"populate_gb_s", populate_rate},
+                          {"read_all_gb_s", all_rate},
                           {"ratio_touch", touch_rate / cat_rate},
+                          {"ratio_read_all", all_rate / cat_rate},
                           {"ratio_populate", populate_rate / cat_rate},
                           {"target_ratio", 0.70}};
     std::printf("%s\n", out.dump(2).c_str());
@@ -98,7 +117,8 @@ int main(int argc, char** argv) {
     std::printf("  cat FILE > /dev/null          %7.2f GB/s\n", cat_rate);
     std::printf("  tensors, touch every page     %7.2f GB/s  (%.2fx cat)\n", touch_rate, touch_rate / cat_rate);
     std::printf("  tensors, populate then touch  %7.2f GB/s  (%.2fx cat)\n", populate_rate, populate_rate / cat_rate);
-    std::printf("  target: >= 0.70x cat  -> %s\n",
+    std::printf("  tensors, read every byte      %7.2f GB/s  (%.2fx cat)\n", all_rate, all_rate / cat_rate);
+    std::printf("  target: touching every page >= 0.70x cat  -> %s\n",
                 std::max(touch_rate, populate_rate) / cat_rate >= 0.70 ? "met" : "NOT met");
   }
   return checksum >= 0 ? 0 : 1;
