@@ -1,6 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
-foreach(component core text io sim data vlm lidar policy train eval runtime cli)
+# Model-only builds (GPU machine without the Debian I/O libraries) have no CLI.
+set(SENSVLA_TEST_DIRS core text io sim data vlm lidar policy train eval runtime)
+if(NOT SENSVLA_MODEL_ONLY)
+  list(APPEND SENSVLA_TEST_DIRS cli)
+endif()
+foreach(component ${SENSVLA_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()
