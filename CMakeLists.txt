@@ -48,8 +48,14 @@ target_link_libraries(sensvla_pch PUBLIC torch)
 target_precompile_headers(sensvla_pch PUBLIC src/core/pch.h)
 sensvla_warnings(sensvla_pch)
 
-add_subdirectory(src/core)
-foreach(component text io sim data vlm lidar policy train eval runtime)
+# Components in dependency order. A model-only build keeps the targets that
+# need nothing beyond LibTorch and header-only libraries.
+if(SENSVLA_MODEL_ONLY)
+  set(SENSVLA_COMPONENTS core vlm lidar policy)
+else()
+  set(SENSVLA_COMPONENTS core text io sim data vlm lidar policy train eval runtime)
+endif()
+foreach(component ${SENSVLA_COMPONENTS})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/${component}/CMakeLists.txt)
     add_subdirectory(src/${component})
   endif()

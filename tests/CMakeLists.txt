@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 # Model-only builds (GPU machine without the Debian I/O libraries) have no CLI.
-set(SENSVLA_TEST_DIRS core text io sim data vlm lidar policy train eval runtime)
+set(SENSVLA_TEST_DIRS ${SENSVLA_COMPONENTS})
 if(NOT SENSVLA_MODEL_ONLY)
   list(APPEND SENSVLA_TEST_DIRS cli)
 endif()
