@@ -1,0 +1,168 @@
+// The word -> ids cache is what makes encoding fast on real text (a few
+// thousand distinct words cover most of it). It lives in a thread_local slot
+// tagged with the tokenizer's instance number, so encode() stays const and
+// lock-free; a thread that switches tokenizers just starts a fresh cache.
+#include "text/tokenizer.h"
+
+#include <atomic>
+#include <unordered_map>
+
+#include "core/error.h"
+#include "text/normalize.h"
+#include "text/utf8.h"
+
+namespace sensvla::text {
+namespace {
+
+// Bounded cache of BPE results: words up to kMaxWordBytes, cleared when it
+// reaches kMaxEntries (clearing is cheaper than LRU bookkeeping and the
+// working set of natural text refills it quickly).
+class WordCache {
+ public:
+  static constexpr size_t kMaxWordBytes = 256;
+  static constexpr size_t kMaxEntries = 1 << 17;
+
+  // Appends the cached ids of `word` to *ids; false if absent.
+  bool append(std::string_view word, std::vector<int32_t>* ids) {
+    key_.assign(word.data(), word.size());  // reuses the buffer: no allocation
+    auto it = map_.find(key_);
+    if (it == map_.end()) return false;
+    const int32_t* begin = arena_.data() + it->second.first;
+    ids->insert(ids->end(), begin, begin + it->second.second);
+    return true;
+  }
+  void store(std::string_view word, const int32_t* ids, size_t n) {
+    if (word.size() > kMaxWordBytes) return;
+    if (map_.size() >= kMaxEntries) reset();
+    map_.emplace(std::string(word), std::make_pair(static_cast<uint32_t>(arena_.size()), static_cast<uint32_t>(n)));
+    arena_.insert(arena_.end(), ids, ids + n);
+  }
+  void reset() {
+    map_.clear();
+    arena_.clear();
+  }
+
+ private:
+  std::unordered_map<std::string, std::pair<uint32_t, uint32_t>> map_;  // word -> (offset, count) in arena_
+  std::vector<int32_t> arena_;
+  std::string key_;
+};
+
+WordCache& cache_for(uint64_t instance) {
+  struct Slot {
+    uint64_t owner = 0;
+    WordCache cache;
+  };
+  thread_local Slot slot;
+  if (slot.owner != instance) {
+    slot.cache.reset();
+    slot.owner = instance;
+  }
+  return slot.cache;
+}
+
+std::atomic<uint64_t> next_instance{1};
+
+}  // namespace
+
+Tokenizer::Tokenizer(const TokenizerSpec& spec)
+    : bpe_(spec),
+      splitter_(spec.split_pattern),
+      nfc_(spec.nfc),
+      added_(spec.added_tokens),
+      matcher_(spec.added_tokens),
+      instance_(next_instance.fetch_add(1)) {
+  id_limit_ = bpe_.id_limit();
+  for (const auto& t : added_) {
+    if (t.id < 0) throw_bad_input(spec.source + ": added token '" + t.content + "' has negative id " + std::to_string(t.id));
+    id_limit_ = std::max(id_limit_, static_cast<size_t>(t.id) + 1);
+  }
+  added_index_.assign(id_limit_, -1);
+  for (size_t i = 0; i < added_.size(); ++i) added_index_[static_cast<size_t>(added_[i].id)] = static_cast<int32_t>(i);
+}
+
+std::unique_ptr<Tokenizer> Tokenizer::load(const std::string& path) {
+  return std::make_unique<Tokenizer>(load_tokenizer_spec(path));
+}
+
+std::vector<Tokenizer::Section> Tokenizer::split_added_tokens(std::string_view text) const {
+  std::vector<Section> sections;
+  size_t at = 0;
+  while (at < text.size()) {
+    AddedTokenMatcher::Match m = matcher_.find(text, at);
+    size_t plain_end = m.length > 0 ? m.begin : text.size();
+    if (plain_end > at) sections.push_back({text.substr(at, plain_end - at), -1});
+    if (m.length == 0) break;
+    sections.push_back({text.substr(m.begin, m.length), added_[static_cast<size_t>(m.token)].id});
+    at = m.begin + m.length;
+  }
+  return sections;
+}
+
+std::string Tokenizer::normalize(std::string_view section) const {
+  return nfc_ ? nfc(section) : std::string(section);
+}
+
+std::vector<int32_t> Tokenizer::encode(std::string_view text) const {
+  require_valid_utf8(text, "encode");
+  std::vector<int32_t> ids;
+  ids.reserve(text.size() / 3 + 8);  // ~4 bytes per token on English; avoids most regrowth
+  for (const Section& s : split_added_tokens(text)) {
+    if (s.added_id >= 0) {
+      ids.push_back(s.added_id);
+    } else {
+      encode_section(s.text, &ids);
+    }
+  }
+  return ids;
+}
+
+std::vector<int32_t> Tokenizer::encode_plain(std::string_view text) const {
+  require_valid_utf8(text, "encode");
+  std::vector<int32_t> ids;
+  encode_section(text, &ids);
+  return ids;
+}
+
+void Tokenizer::encode_section(std::string_view section, std::vector<int32_t>* ids) const {
+  std::string normalized = normalize(section);
+  encode_words(normalized, ids);
+}
+
+void Tokenizer::encode_words(std::string_view normalized, std::vector<int32_t>* ids) const {
+  WordCache& cache = cache_for(instance_);
+  splitter_.split(normalized, [&](std::string_view word) {
+    if (cache.append(word, ids)) return;
+    size_t before = ids->size();
+    bpe_.encode_word(word, ids);
+    cache.store(word, ids->data() + before, ids->size() - before);
+  });
+}
+
+std::string Tokenizer::decode(const std::vector<int32_t>& ids, bool skip_special) const {
+  std::string bytes;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    int32_t id = ids[i];
+    if (id < 0 || static_cast<size_t>(id) >= id_limit_) {
+      throw_bad_input("decode: ids[" + std::to_string(i) + "] = " + std::to_string(id) + " is outside 0.." +
+                      std::to_string(id_limit_ - 1));
+    }
+    int32_t added = added_index_[static_cast<size_t>(id)];
+    if (added >= 0) {
+      if (!(skip_special && added_[static_cast<size_t>(added)].special)) bytes += added_[static_cast<size_t>(added)].content;
+      continue;
+    }
+    if (static_cast<size_t>(id) >= bpe_.id_limit() || bpe_.token_bytes(id).empty()) throw_bad_input("decode: ids[" + std::to_string(i) + "] = " + std::to_string(id) + " is not a token");
+    bytes += bpe_.token_bytes(id);
+  }
+  return to_valid_utf8(bytes);
+}
+
+int32_t Tokenizer::added_token_id(std::string_view content) const {
+  for (const auto& t : added_) {
+    if (t.content == content) return t.id;
+  }
+  return -1;
+}
+
+}  // namespace sensvla::text
