@@ -1,0 +1,31 @@
+# sensvla_io: MCAP recordings of ROS 2 CDR messages (SPEC §2). Torch-free
+# sources; needs zstd, lz4 and Fast-CDR, which the GPU machine's model-only
+# build does not carry, hence the guard.
+if(NOT SENSVLA_MODEL_ONLY)
+  find_package(zstd REQUIRED)
+  find_package(fastcdr REQUIRED)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(SENSVLA_LZ4 QUIET IMPORTED_TARGET liblz4)
+  endif()
+  sensvla_library(sensvla_io
+    SOURCES
+      cdr.cpp
+      compression.cpp
+      crc32.cpp
+      inspect.cpp
+      mcap_reader.cpp
+      mcap_records.cpp
+      mcap_writer.cpp
+      msg_definitions.cpp
+      ros_messages.cpp
+      pointcloud.cpp
+      sources.cpp
+    DEPS sensvla_core zstd::libzstd_shared fastcdr)
+  if(TARGET PkgConfig::SENSVLA_LZ4)
+    target_link_libraries(sensvla_io PUBLIC PkgConfig::SENSVLA_LZ4)
+  else()
+    find_library(SENSVLA_LZ4_LIBRARY NAMES lz4 REQUIRED)
+    target_link_libraries(sensvla_io PUBLIC ${SENSVLA_LZ4_LIBRARY})
+  endif()
+endif()
