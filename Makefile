@@ -12,8 +12,7 @@ ifeq ($(ASAN),1)
 BUILD ?= build-asan
 CMAKE_ARGS += -DSENSVLA_ASAN=ON -DSENSVLA_BUILD_FUZZ=OFF -DSENSVLA_BUILD_BENCH=OFF
 CTEST_ARGS ?= -L unit
-# LibTorch's global registries show up as leaks at exit; UB must fail a test.
-export ASAN_OPTIONS ?= detect_leaks=0
+# UB must fail a test, not just print.
 export UBSAN_OPTIONS ?= halt_on_error=1:print_stacktrace=1
 else
 BUILD ?= build
