@@ -1,5 +1,8 @@
 // utf8proc does the Unicode work (decomposition, canonical ordering,
-// composition); this file only decides which stretches need it.
+// composition); this file only decides which stretches need it. Every
+// composition pair in Unicode has a mark (general category M) or a Hangul
+// V/T jamo as its second character, which is what makes the test in
+// is_active() sufficient; test_utf8.cpp checks it over every code point.
 #include "text/normalize.h"
 
 #include <utf8proc.h>
@@ -10,8 +13,6 @@
 
 namespace sensvla::text {
 namespace {
-
-bool is_ascii(char c) { return static_cast<unsigned char>(c) < 0x80; }
 
 void nfc_chunk(std::string_view chunk, std::string* out) {
   utf8proc_uint8_t* result = nullptr;
@@ -26,31 +27,71 @@ void nfc_chunk(std::string_view chunk, std::string* out) {
   std::free(result);
 }
 
+// Whether NFC may change this character or join it to the one before.
+bool is_active(utf8proc_int32_t cp) {
+  if (cp < 0x80) return false;
+  if ((cp >= 0x1161 && cp <= 0x1175) || (cp >= 0x11A8 && cp <= 0x11C2)) return true;  // Hangul V, T
+  const utf8proc_property_t* p = utf8proc_get_property(cp);
+  if (p->combining_class != 0) return true;
+  if (p->category == UTF8PROC_CATEGORY_MN || p->category == UTF8PROC_CATEGORY_MC ||
+      p->category == UTF8PROC_CATEGORY_ME) {
+    return true;
+  }
+  return p->decomp_type == 0 && p->decomp_seqindex != UINT16_MAX;  // canonical decomposition
+}
+
+// Decodes the well-formed character at text[at]; returns its byte length.
+size_t next_char(std::string_view text, size_t at, utf8proc_int32_t* cp) {
+  utf8proc_ssize_t n = utf8proc_iterate(reinterpret_cast<const utf8proc_uint8_t*>(text.data() + at),
+                                        static_cast<utf8proc_ssize_t>(text.size() - at), cp);
+  if (n <= 0) throw_internal("nfc: ill-formed UTF-8 reached the normaliser");
+  return static_cast<size_t>(n);
+}
+
 }  // namespace
 
 void nfc_append(std::string_view text, std::string* out) {
+  size_t copied = 0;     // text[0, copied) is already in *out
+  size_t prev = 0;       // start of the character before `at`
   size_t at = 0;
   while (at < text.size()) {
-    size_t run = at;
-    while (run < text.size() && is_ascii(text[run])) ++run;
-    if (run == text.size()) {
-      out->append(text.substr(at));
-      return;
+    if (static_cast<unsigned char>(text[at]) < 0x80) {
+      prev = at++;
+      continue;
     }
-    // text[run] starts a non-ASCII stretch; the ASCII byte before it joins it.
-    size_t chunk_begin = run > at ? run - 1 : run;
-    out->append(text.substr(at, chunk_begin - at));
-    size_t chunk_end = run;
-    while (chunk_end < text.size() && !is_ascii(text[chunk_end])) ++chunk_end;
-    nfc_chunk(text.substr(chunk_begin, chunk_end - chunk_begin), out);
-    at = chunk_end;
+    utf8proc_int32_t cp;
+    size_t n = next_char(text, at, &cp);
+    if (!is_active(cp)) {
+      prev = at;
+      at += n;
+      continue;
+    }
+    // An active run: from the character before it to the next inactive one.
+    size_t begin = at > 0 ? prev : at;
+    size_t end = at + n;
+    while (end < text.size()) {
+      size_t m = next_char(text, end, &cp);
+      if (!is_active(cp)) break;
+      end += m;
+    }
+    out->append(text.substr(copied, begin - copied));
+    nfc_chunk(text.substr(begin, end - begin), out);
+    copied = end;
+    prev = at = end;  // text[end] is inactive: it starts the next stretch
   }
+  out->append(text.substr(copied));
 }
 
 std::string nfc(std::string_view text) {
   std::string out;
   out.reserve(text.size());
   nfc_append(text, &out);
+  return out;
+}
+
+std::string nfc_reference(std::string_view text) {
+  std::string out;
+  if (!text.empty()) nfc_chunk(text, &out);
   return out;
 }
 

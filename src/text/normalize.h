@@ -6,12 +6,18 @@
 
 namespace sensvla::text {
 
-// NFC of well-formed UTF-8. ASCII stretches are copied untouched and only the
-// non-ASCII runs (with the ASCII character before each, which a combining
-// mark may compose with) go through utf8proc: a boundary just before an ASCII
-// character is always safe because no ASCII character composes with what
-// precedes it.
+// NFC of well-formed UTF-8. Most text is already NFC, so only the stretches
+// that NFC can change go through utf8proc: each maximal run of "active"
+// characters (marks, characters with a canonical decomposition, Hangul
+// vowel and trailing jamo) together with the one character before it, which
+// they may compose with. Everything else is copied. A cut just before an
+// inactive character is safe because it has combining class 0, never
+// decomposes and is never the second half of a composition.
 void nfc_append(std::string_view text, std::string* out);
 std::string nfc(std::string_view text);
+
+// The same through utf8proc on the whole text, the reference the fast path
+// is tested against.
+std::string nfc_reference(std::string_view text);
 
 }  // namespace sensvla::text

@@ -4,8 +4,9 @@
 // lock-free; a thread that switches tokenizers just starts a fresh cache.
 #include "text/tokenizer.h"
 
+#include <algorithm>
 #include <atomic>
-#include <unordered_map>
+#include <cstring>
 
 #include "core/error.h"
 #include "text/normalize.h"
@@ -15,37 +16,77 @@ namespace sensvla::text {
 namespace {
 
 // Bounded cache of BPE results: words up to kMaxWordBytes, cleared when it
-// reaches kMaxEntries (clearing is cheaper than LRU bookkeeping and the
-// working set of natural text refills it quickly).
+// holds kMaxEntries (clearing is cheaper than LRU bookkeeping and the
+// working set of natural text refills it quickly). Open addressing over flat
+// arrays: std::unordered_map<std::string, ...> cost a third of encode time
+// in node-chasing and hashing.
 class WordCache {
  public:
   static constexpr size_t kMaxWordBytes = 256;
-  static constexpr size_t kMaxEntries = 1 << 17;
+  static constexpr size_t kMaxEntries = size_t{1} << 17;
+
+  WordCache() : slots_(2 * kMaxEntries) {}
 
   // Appends the cached ids of `word` to *ids; false if absent.
-  bool append(std::string_view word, std::vector<int32_t>* ids) {
-    key_.assign(word.data(), word.size());  // reuses the buffer: no allocation
-    auto it = map_.find(key_);
-    if (it == map_.end()) return false;
-    const int32_t* begin = arena_.data() + it->second.first;
-    ids->insert(ids->end(), begin, begin + it->second.second);
-    return true;
+  bool append(std::string_view word, std::vector<int32_t>* ids) const {
+    const uint64_t h = hash(word);
+    for (size_t i = h & mask(); slots_[i].used; i = (i + 1) & mask()) {
+      const Slot& s = slots_[i];
+      if (s.hash == h && s.key_len == word.size() && std::memcmp(keys_.data() + s.key_at, word.data(), word.size()) == 0) {
+        ids->insert(ids->end(), ids_.begin() + s.ids_at, ids_.begin() + s.ids_at + s.ids_len);
+        return true;
+      }
+    }
+    return false;
   }
   void store(std::string_view word, const int32_t* ids, size_t n) {
     if (word.size() > kMaxWordBytes) return;
-    if (map_.size() >= kMaxEntries) reset();
-    map_.emplace(std::string(word), std::make_pair(static_cast<uint32_t>(arena_.size()), static_cast<uint32_t>(n)));
-    arena_.insert(arena_.end(), ids, ids + n);
+    if (entries_ >= kMaxEntries) reset();
+    const uint64_t h = hash(word);
+    size_t i = h & mask();
+    while (slots_[i].used) i = (i + 1) & mask();
+    slots_[i] = Slot{h, static_cast<uint32_t>(keys_.size()), static_cast<uint32_t>(ids_.size()),
+                     static_cast<uint16_t>(word.size()), static_cast<uint16_t>(n), true};
+    keys_.append(word);
+    ids_.insert(ids_.end(), ids, ids + n);
+    ++entries_;
   }
   void reset() {
-    map_.clear();
-    arena_.clear();
+    std::fill(slots_.begin(), slots_.end(), Slot{});
+    keys_.clear();
+    ids_.clear();
+    entries_ = 0;
   }
 
  private:
-  std::unordered_map<std::string, std::pair<uint32_t, uint32_t>> map_;  // word -> (offset, count) in arena_
-  std::vector<int32_t> arena_;
-  std::string key_;
+  struct Slot {
+    uint64_t hash = 0;
+    uint32_t key_at = 0, ids_at = 0;  // offsets into keys_ and ids_
+    uint16_t key_len = 0, ids_len = 0;
+    bool used = false;
+  };
+  size_t mask() const { return slots_.size() - 1; }
+  // 8 bytes per multiply-rotate step; words are short, so this beats a
+  // general-purpose hash and mixes well enough for linear probing.
+  static uint64_t hash(std::string_view w) {
+    uint64_t h = 0x9E3779B97F4A7C15ull ^ w.size();
+    size_t at = 0;
+    for (; at + 8 <= w.size(); at += 8) {
+      uint64_t chunk;
+      std::memcpy(&chunk, w.data() + at, 8);
+      h = (h ^ chunk) * 0xBF58476D1CE4E5B9ull;
+      h ^= h >> 29;
+    }
+    uint64_t tail = 0;
+    std::memcpy(&tail, w.data() + at, w.size() - at);
+    h = (h ^ tail) * 0x94D049BB133111EBull;
+    return h ^ (h >> 31);
+  }
+
+  std::vector<Slot> slots_;  // power of two, at most half full
+  std::string keys_;
+  std::vector<int32_t> ids_;
+  size_t entries_ = 0;
 };
 
 WordCache& cache_for(uint64_t instance) {

@@ -68,5 +68,24 @@ TEST(Nfc, ComposesAcrossTheAsciiBoundary) {
   EXPECT_EQ(nfc("only ascii\r\n"), "only ascii\r\n");
 }
 
+// The fast path may only skip characters NFC cannot touch: check it against
+// utf8proc on the whole string for every code point, alone and between
+// characters it could compose or reorder with.
+TEST(Nfc, FastPathEqualsUtf8procForEveryCodePoint) {
+  const char* contexts[][2] = {{"", ""}, {"a", "\u0301b"}, {"\u1100", "\u11a8"}, {"\u0b47", "\u0b3e"}, {"e\u0327", "x"}};
+  size_t checked = 0;
+  for (char32_t cp = 0x80; cp <= 0x10FFFF; ++cp) {
+    if (cp >= 0xD800 && cp <= 0xDFFF) continue;
+    std::string c;
+    append_utf8(&c, cp);
+    for (const auto& ctx : contexts) {
+      const std::string s = ctx[0] + c + ctx[1];
+      ASSERT_EQ(nfc(s), nfc_reference(s)) << "U+" << std::hex << static_cast<uint32_t>(cp);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 5000000u);
+}
+
 }  // namespace
 }  // namespace sensvla::text
