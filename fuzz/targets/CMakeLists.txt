@@ -12,3 +12,22 @@ add_executable(fuzz_safetensors_header fuzz_safetensors_header.cpp
   ${SRC}/core/safetensors_header.cpp ${SRC}/core/error.cpp)
 target_include_directories(fuzz_safetensors_header PRIVATE ${SRC})
 target_link_libraries(fuzz_safetensors_header PRIVATE nlohmann_json::nlohmann_json)
+
+# MCAP reader and CDR decoders (sensvla_io sources, linked directly).
+find_package(zstd REQUIRED)
+find_package(fastcdr REQUIRED)
+find_library(SENSVLA_FUZZ_LZ4 NAMES lz4 REQUIRED)
+set(SENSVLA_IO_FUZZ_SOURCES
+  ${SRC}/io/cdr.cpp ${SRC}/io/compression.cpp ${SRC}/io/crc32.cpp ${SRC}/io/mcap_reader.cpp
+  ${SRC}/io/mcap_records.cpp ${SRC}/io/mcap_writer.cpp ${SRC}/io/msg_definitions.cpp
+  ${SRC}/io/ros_messages.cpp ${SRC}/io/pointcloud.cpp ${SRC}/io/sources.cpp
+  ${SRC}/core/error.cpp ${SRC}/core/mapped_file.cpp ${SRC}/core/atomic_file.cpp)
+# Compiled once, shared by both targets.
+add_library(sensvla_io_fuzz OBJECT ${SENSVLA_IO_FUZZ_SOURCES})
+target_include_directories(sensvla_io_fuzz PUBLIC ${SRC})
+target_compile_definitions(sensvla_io_fuzz PUBLIC SENSVLA_VERSION="fuzz")
+target_link_libraries(sensvla_io_fuzz PUBLIC nlohmann_json::nlohmann_json zstd::libzstd_shared fastcdr ${SENSVLA_FUZZ_LZ4})
+foreach(target fuzz_mcap_records fuzz_cdr)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE sensvla_io_fuzz)
+endforeach()
