@@ -3,6 +3,7 @@
 #include "text/added_tokens.h"
 
 #include <algorithm>
+#include <cstring>
 
 namespace sensvla::text {
 
@@ -50,8 +51,17 @@ size_t AddedTokenMatcher::longest_at(std::string_view text, size_t at, int32_t* 
 
 AddedTokenMatcher::Match AddedTokenMatcher::find(std::string_view text, size_t from) const {
   if (nodes_.size() == 1) return {};
+  // Qwen's added tokens all start with '<': then memchr skips ahead fastest.
+  const bool one_first_byte = first_bytes_.count() == 1;
+  const auto only = static_cast<char>(nodes_[0].children.front().first);
   for (size_t at = from; at < text.size(); ++at) {
-    if (!first_bytes_.test(static_cast<unsigned char>(text[at]))) continue;
+    if (one_first_byte) {
+      const void* hit = std::memchr(text.data() + at, only, text.size() - at);
+      if (hit == nullptr) return {};
+      at = static_cast<size_t>(static_cast<const char*>(hit) - text.data());
+    } else if (!first_bytes_.test(static_cast<unsigned char>(text[at]))) {
+      continue;
+    }
     int32_t token = -1;
     size_t length = longest_at(text, at, &token);
     if (length > 0) return {at, length, token};

@@ -82,6 +82,19 @@ void nfc_append(std::string_view text, std::string* out) {
   out->append(text.substr(copied));
 }
 
+bool nfc_may_change(std::string_view text) {
+  for (size_t at = 0; at < text.size();) {
+    if (static_cast<unsigned char>(text[at]) < 0x80) {
+      ++at;
+      continue;
+    }
+    utf8proc_int32_t cp;
+    at += next_char(text, at, &cp);
+    if (is_active(cp)) return true;
+  }
+  return false;
+}
+
 std::string nfc(std::string_view text) {
   std::string out;
   out.reserve(text.size());

@@ -16,6 +16,9 @@ namespace sensvla::text {
 void nfc_append(std::string_view text, std::string* out);
 std::string nfc(std::string_view text);
 
+// False when NFC certainly leaves `text` unchanged (no active character).
+bool nfc_may_change(std::string_view text);
+
 // The same through utf8proc on the whole text, the reference the fast path
 // is tested against.
 std::string nfc_reference(std::string_view text);

@@ -30,25 +30,31 @@ class WordCache {
   // Appends the cached ids of `word` to *ids; false if absent.
   bool append(std::string_view word, std::vector<int32_t>* ids) const {
     const uint64_t h = hash(word);
-    for (size_t i = h & mask(); slots_[i].used; i = (i + 1) & mask()) {
+    const uint64_t prefix = head(word);
+    for (size_t i = h & mask(); slots_[i].key_len != 0; i = (i + 1) & mask()) {
       const Slot& s = slots_[i];
-      if (s.hash == h && s.key_len == word.size() && std::memcmp(keys_.data() + s.key_at, word.data(), word.size()) == 0) {
+      if (s.hash != h || s.prefix != prefix || s.key_len != word.size()) continue;
+      if (word.size() > 8 && std::memcmp(keys_.data() + s.key_at, word.data() + 8, word.size() - 8) != 0) continue;
+      if (s.ids_len == 1) {
+        ids->push_back(s.first_id);
+      } else {
         ids->insert(ids->end(), ids_.begin() + s.ids_at, ids_.begin() + s.ids_at + s.ids_len);
-        return true;
       }
+      return true;
     }
     return false;
   }
   void store(std::string_view word, const int32_t* ids, size_t n) {
-    if (word.size() > kMaxWordBytes) return;
+    if (word.empty() || word.size() > kMaxWordBytes || n == 0) return;
     if (entries_ >= kMaxEntries) reset();
     const uint64_t h = hash(word);
     size_t i = h & mask();
-    while (slots_[i].used) i = (i + 1) & mask();
-    slots_[i] = Slot{h, static_cast<uint32_t>(keys_.size()), static_cast<uint32_t>(ids_.size()),
-                     static_cast<uint16_t>(word.size()), static_cast<uint16_t>(n), true};
-    keys_.append(word);
-    ids_.insert(ids_.end(), ids, ids + n);
+    while (slots_[i].key_len != 0) i = (i + 1) & mask();
+    Slot& s = slots_[i];
+    s = Slot{h, head(word), static_cast<uint32_t>(keys_.size()), static_cast<uint32_t>(ids_.size()), ids[0],
+             static_cast<uint16_t>(word.size()), static_cast<uint16_t>(n)};
+    if (word.size() > 8) keys_.append(word.substr(8));
+    if (n > 1) ids_.insert(ids_.end(), ids, ids + n);
     ++entries_;
   }
   void reset() {
@@ -59,14 +65,22 @@ class WordCache {
   }
 
  private:
+  // 32 bytes. Words of up to 8 bytes that are one token (most of them) are
+  // answered from the slot alone; longer keys and id lists live in arenas.
   struct Slot {
     uint64_t hash = 0;
-    uint32_t key_at = 0, ids_at = 0;  // offsets into keys_ and ids_
-    uint16_t key_len = 0, ids_len = 0;
-    bool used = false;
+    uint64_t prefix = 0;              // first 8 bytes of the word, zero padded
+    uint32_t key_at = 0, ids_at = 0;  // offsets into keys_ (bytes after 8) and ids_
+    int32_t first_id = 0;
+    uint16_t key_len = 0, ids_len = 0;  // key_len 0: empty slot
   };
   size_t mask() const { return slots_.size() - 1; }
-  // 8 bytes per multiply-rotate step; words are short, so this beats a
+  static uint64_t head(std::string_view w) {
+    uint64_t v = 0;
+    std::memcpy(&v, w.data(), std::min<size_t>(8, w.size()));
+    return v;
+  }
+  // 8 bytes per multiply-xorshift step; words are short, so this beats a
   // general-purpose hash and mixes well enough for linear probing.
   static uint64_t hash(std::string_view w) {
     uint64_t h = 0x9E3779B97F4A7C15ull ^ w.size();
@@ -166,7 +180,12 @@ std::vector<int32_t> Tokenizer::encode_plain(std::string_view text) const {
 }
 
 void Tokenizer::encode_section(std::string_view section, std::vector<int32_t>* ids) const {
-  std::string normalized = normalize(section);
+  // Most text is NFC already: then the section is used in place, uncopied.
+  if (!nfc_ || !nfc_may_change(section)) {
+    encode_words(section, ids);
+    return;
+  }
+  std::string normalized = nfc(section);
   encode_words(normalized, ids);
 }
 

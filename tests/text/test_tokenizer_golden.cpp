@@ -82,6 +82,20 @@ TEST(Qwen3Tokenizer, FastPipelineEqualsReferencePipeline) {
   }
 }
 
+// More distinct words than the word cache holds (2^17), so it is cleared
+// and refilled mid-text; ids must not change.
+TEST(Qwen3Tokenizer, WordCacheEvictionKeepsIdsExact) {
+  std::string text;
+  for (uint32_t i = 0; i < 200000; ++i) {
+    text += ' ';
+    for (uint32_t v = i; v > 0 || text.back() == ' '; v /= 26) text += static_cast<char>('a' + v % 26);
+  }
+  ReferenceBpe reference(load_tokenizer_spec(testing::qwen3_tokenizer_path()));
+  const std::vector<int32_t> expected = reference_encode(qwen3(), reference, text);
+  EXPECT_EQ(qwen3().encode(text), expected);
+  EXPECT_EQ(qwen3().encode(text), expected);
+}
+
 TEST(Qwen3Tokenizer, ConcurrentEncodingMatchesSerial) {
   std::vector<std::string> corpus = corpus_strings(source_path(kCorpus));
   std::vector<std::vector<int32_t>> serial;
