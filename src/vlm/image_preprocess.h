@@ -1,0 +1,49 @@
+// Image preprocessing of Qwen2/3-VL, from decoded RGB bytes to the vision
+// tower's input: smart_resize to a multiple of 32 inside the pixel budget,
+// bicubic resize, rescale + normalise, patchify into merge-block order.
+// Decoding (JPEG/PNG) happens elsewhere: this target links no image library.
+//
+// Legend: H, W pixels; gh = H/16, gw = W/16 patches; P = 3·2·16·16 = 1536.
+#pragma once
+
+#include <utility>
+#include <vector>
+
+#include <torch/types.h>
+
+#include "vlm/qwen3vl_config.h"
+#include "vlm/vision.h"
+
+namespace sensvla::vlm {
+
+// (h', w') as in the reference: each side rounded to a multiple of `factor`
+// (Python round, ties to even), then scaled down (floor) to fit max_pixels
+// or up (ceil) to reach min_pixels, keeping the aspect ratio. BadInput for a
+// side below `factor` or an aspect ratio above 200.
+std::pair<int64_t, int64_t> smart_resize(int64_t height, int64_t width, int64_t factor, int64_t min_pixels,
+                                         int64_t max_pixels);
+
+struct PreprocessedImage {
+  torch::Tensor pixel_values;  // [gh·gw·gt, P] float32, merge-block order
+  Grid grid;                   // (gt, gh, gw)
+};
+
+// rgb [H, W, 3] uint8. `max_pixels` overrides the preprocessor's budget when
+// positive (the per-view budget of VlmConfig::image_max_pixels).
+PreprocessedImage preprocess_image(const torch::Tensor& rgb, const ImageConfig& config, int64_t max_pixels = 0);
+
+// Normalised image [3, H', W'] float32 -> pixel_values; a still image is
+// repeated over the temporal patch.
+torch::Tensor patchify(const torch::Tensor& image, const ImageConfig& config);
+// Inverse of patchify (first frame): [N, P] + grid -> [3, gh·16, gw·16].
+torch::Tensor unpatchify(const torch::Tensor& pixel_values, const Grid& grid, const ImageConfig& config);
+
+// Several views in order: pixel_values concatenated, one grid each.
+struct PreprocessedViews {
+  torch::Tensor pixel_values;  // [sum N, P]
+  std::vector<Grid> grids;
+};
+PreprocessedViews preprocess_views(const std::vector<torch::Tensor>& rgb_views, const ImageConfig& config,
+                                   int64_t max_pixels = 0);
+
+}  // namespace sensvla::vlm

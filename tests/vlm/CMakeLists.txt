@@ -1,0 +1,3 @@
+# Qwen3-VL backbone tests on tiny random checkpoints (whole suite: seconds).
+sensvla_test(test_vlm_parts TORCH SOURCES test_vlm_parts.cpp DEPS sensvla_vlm LABELS unit)
+sensvla_test(test_vlm_model TORCH SOURCES test_vlm_model.cpp DEPS sensvla_vlm LABELS unit)
