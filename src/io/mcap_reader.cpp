@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <future>
 
 #include "core/error.h"
 #include "io/compression.h"
@@ -270,19 +271,22 @@ void McapReader::scan_chunk_tail(uint64_t offset, const uint8_t* content, size_t
   }
 }
 
-bool McapReader::load_chunk(size_t index, std::vector<uint8_t>* buffer, const uint8_t** records, size_t* size) {
+McapReader::LoadedChunk McapReader::load_chunk(size_t index, std::vector<uint8_t>* buffer) const {
+  LoadedChunk out;
+  auto fail = [&out](std::string why) {
+    out.problem = std::move(why);
+    return out;
+  };
   const ChunkIndex& ci = chunks_[index];
   const uint64_t at = ci.chunk_start_offset;
   const bool partial = chunk_partial_[index] != 0;
   if (at > size_ || size_ - at < kRecordPrefix || data_[at] != static_cast<uint8_t>(Op::Chunk)) {
-    report(at, "chunk index points at a record that is not a Chunk");
-    return false;
+    return fail("chunk index points at a record that is not a Chunk");
   }
   const uint64_t length = load_u64(data_ + at + 1);
   if (!partial && (length != ci.chunk_length - kRecordPrefix || length > size_ - at - kRecordPrefix)) {
-    report(at, "Chunk record length " + std::to_string(length) + " disagrees with its index (" +
+    return fail("Chunk record length " + std::to_string(length) + " disagrees with its index (" +
                    std::to_string(ci.chunk_length - kRecordPrefix) + ") or the file size");
-    return false;
   }
   const uint64_t content = at + kRecordPrefix;
   const uint64_t available = partial ? ci.chunk_length - kRecordPrefix : length;
@@ -290,47 +294,44 @@ bool McapReader::load_chunk(size_t index, std::vector<uint8_t>* buffer, const ui
   try {
     h = parse_chunk_header(data_ + content, available, content);
   } catch (const Error& e) {
-    report(at, e.what());
-    return false;
+    return fail(e.what());
   }
   if (partial) {
-    *records = data_ + h.records_offset;
-    *size = ci.uncompressed_size;
-    return true;
+    out.ok = true;
+    out.records = data_ + h.records_offset;
+    out.size = ci.uncompressed_size;
+    return out;
   }
   if (h.records_size > content + length - h.records_offset || h.compression != ci.compression ||
       h.uncompressed_size != ci.uncompressed_size) {
-    report(at, "Chunk header (compression '" + h.compression + "', " + std::to_string(h.records_size) + " -> " +
+    return fail("Chunk header (compression '" + h.compression + "', " + std::to_string(h.records_size) + " -> " +
                    std::to_string(h.uncompressed_size) + " bytes) disagrees with its chunk index or record length");
-    return false;
   }
   const uint8_t* stored = data_ + h.records_offset;
   if (h.compression.empty()) {
     if (h.records_size != h.uncompressed_size) {
-      report(at, "stored Chunk holds " + std::to_string(h.records_size) + " bytes, uncompressed_size says " +
+      return fail("stored Chunk holds " + std::to_string(h.records_size) + " bytes, uncompressed_size says " +
                      std::to_string(h.uncompressed_size));
-      return false;
     }
-    *records = stored;
-    *size = h.records_size;
+    out.records = stored;
+    out.size = h.records_size;
   } else {
     std::string error;
     if (!decompress(h.compression, stored, h.records_size, h.uncompressed_size, buffer, &error)) {
-      report(at, "Chunk cannot be decompressed: " + error + "; its messages are skipped");
-      return false;
+      return fail("Chunk cannot be decompressed: " + error + "; its messages are skipped");
     }
-    *records = buffer->data();
-    *size = buffer->size();
+    out.records = buffer->data();
+    out.size = buffer->size();
   }
   if (options_.verify_crcs && h.uncompressed_crc != 0) {
-    uint32_t crc = crc32(*records, *size);
+    uint32_t crc = crc32(out.records, out.size);
     if (crc != h.uncompressed_crc) {
-      report(at, "Chunk CRC mismatch (stored " + hex32(h.uncompressed_crc) + ", computed " + hex32(crc) +
+      return fail("Chunk CRC mismatch (stored " + hex32(h.uncompressed_crc) + ", computed " + hex32(crc) +
                      "); its messages are skipped");
-      return false;
     }
   }
-  return true;
+  out.ok = true;
+  return out;
 }
 
 bool McapReader::wanted_channel(uint16_t id, const ReadOptions& options, std::vector<char>* wanted) {
@@ -442,19 +443,52 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
     return a.file_offset < b.file_offset;
   });
 
-  std::vector<Entry> entries;
-  std::vector<char> reported_channel(65536, 0);
-  size_t count = 0;
+  // A group is a run of units whose time ranges overlap; only within a
+  // group must messages be merged to come out in log-time order.
+  std::vector<std::pair<size_t, size_t>> groups;
   for (size_t i = 0; i < units.size();) {
-    // A group is a run of units whose time ranges overlap; only within a
-    // group must messages be merged to come out in log-time order.
     size_t j = i + 1;
     uint64_t group_end = units[i].end_time;
     while (by_time && j < units.size() && units[j].start_time <= group_end) {
       group_end = std::max(group_end, units[j].end_time);
       ++j;
     }
-    if (buffers_.size() < j - i) buffers_.resize(j - i);
+    groups.emplace_back(i, j);
+    i = j;
+  }
+  // Loads every chunk of group g into buffer set `set`.
+  auto prepare = [this, &units, &groups](size_t g, int set) {
+    const auto [i, j] = groups[g];
+    std::vector<LoadedChunk> loads(j - i);
+    for (size_t k = i; k < j; ++k) {
+      if (units[k].chunk >= 0) loads[k - i] = load_chunk(static_cast<size_t>(units[k].chunk), &buffers_[set][k - i]);
+    }
+    return loads;
+  };
+  auto group_bytes = [&](size_t g) {
+    uint64_t n = 0;
+    for (size_t k = groups[g].first; k < groups[g].second; ++k) {
+      if (units[k].chunk >= 0) n += chunks_[units[k].chunk].uncompressed_size;
+    }
+    return n;
+  };
+  auto launch = [&](size_t g) {
+    const int set = static_cast<int>(g % 2);
+    const size_t n = groups[g].second - groups[g].first;
+    if (buffers_[set].size() < n) buffers_[set].resize(n);
+    const bool async = options.prefetch && group_bytes(g) >= (1u << 20);
+    return std::async(async ? std::launch::async : std::launch::deferred, prepare, g, set);
+  };
+
+  std::vector<Entry> entries;
+  std::vector<char> reported_channel(65536, 0);
+  size_t count = 0;
+  std::future<std::vector<LoadedChunk>> next;
+  if (!groups.empty()) next = launch(0);
+  for (size_t g = 0; g < groups.size(); ++g) {
+    std::vector<LoadedChunk> loads = next.get();
+    if (g + 1 < groups.size()) next = launch(g + 1);  // overlaps with the callbacks below
+    const auto [i, j] = groups[g];
     entries.clear();
     for (size_t k = i; k < j; ++k) {
       const Unit& u = units[k];
@@ -464,12 +498,13 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
                            u.file_offset + kRecordPrefix + length});
         continue;
       }
-      const uint8_t* records = nullptr;
-      size_t size = 0;
-      if (!load_chunk(static_cast<size_t>(u.chunk), &buffers_[k - i], &records, &size)) continue;
+      const LoadedChunk& lc = loads[k - i];
+      if (!lc.ok) {
+        report(chunks_[u.chunk].chunk_start_offset, lc.problem);
+        continue;
+      }
       const bool use_indexes = !options.topics.empty() && !chunks_[u.chunk].message_index_offsets.empty();
-      // Channels defined inside this chunk get their verdict now.
-      collect_chunk(static_cast<size_t>(u.chunk), records, size, options, wanted, use_indexes, &entries);
+      collect_chunk(static_cast<size_t>(u.chunk), lc.records, lc.size, options, wanted, use_indexes, &entries);
     }
     if (by_time) {
       auto earlier = [](const Entry& a, const Entry& b) { return a.log_time < b.log_time; };
@@ -501,7 +536,6 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
       fn(view);
       ++count;
     }
-    i = j;
   }
   return count;
 }

@@ -61,6 +61,9 @@ struct ReadOptions {
   // LogTime: ascending log_time (ties in file order), merging chunks whose
   // time ranges overlap. File: the order of the records on disk.
   enum class Order { LogTime, File } order = Order::LogTime;
+  // Decompress (and CRC-check) the next chunk group on a second thread while
+  // the callback runs on this one; used only for groups of >= 1 MiB.
+  bool prefetch = true;
 };
 
 class McapReader {
@@ -95,8 +98,15 @@ class McapReader {
   void scan_chunk_tail(uint64_t offset, const uint8_t* content, size_t available);
   void add_schema(Schema s);
   void add_channel(Channel c);
-  // Decompresses (or views) the records of chunks_[index]; false if damaged.
-  bool load_chunk(size_t index, std::vector<uint8_t>* buffer, const uint8_t** records, size_t* size);
+  struct LoadedChunk {
+    bool ok = false;
+    const uint8_t* records = nullptr;
+    size_t size = 0;
+    std::string problem;  // why not ok; reported at the chunk's offset
+  };
+  // Decompresses (or views) the records of chunks_[index]. Touches no
+  // reader state, so it may run on the prefetch thread.
+  LoadedChunk load_chunk(size_t index, std::vector<uint8_t>* buffer) const;
   void collect_chunk(size_t index, const uint8_t* records, size_t size, const ReadOptions& options,
                      const std::vector<char>& wanted, bool use_indexes, std::vector<Entry>* out);
   bool wanted_channel(uint16_t id, const ReadOptions& options, std::vector<char>* wanted);
@@ -117,7 +127,9 @@ class McapReader {
   std::vector<uint64_t> loose_messages_;  // offsets of top-level Message records (scan)
   std::vector<uint64_t> metadata_offsets_, attachment_offsets_;
   std::vector<Problem> problems_;
-  std::vector<std::vector<uint8_t>> buffers_;  // decompression buffers, reused across reads
+  // Two sets of decompression buffers (current group, prefetched group),
+  // reused across reads.
+  std::vector<std::vector<uint8_t>> buffers_[2];
 };
 
 }  // namespace sensvla::io

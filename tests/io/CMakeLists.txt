@@ -4,4 +4,10 @@
 if(NOT SENSVLA_MODEL_ONLY)
   sensvla_test(test_io SOURCES test_cdr.cpp test_pointcloud.cpp test_mcap.cpp test_mcap_damage.cpp
     DEPS sensvla_io LABELS unit)
+  sensvla_test(test_io_cli SOURCES test_inspect_cli.cpp DEPS sensvla_io LABELS unit)
+  sensvla_test(test_io_interop SOURCES test_interop.cpp DEPS sensvla_io LABELS interop)
+  # The CLI test runs the binary.
+  if(TARGET sensvla)
+    add_dependencies(test_io_cli sensvla)
+  endif()
 endif()
