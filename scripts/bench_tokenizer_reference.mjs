@@ -24,7 +24,7 @@ const loadSeconds = Number(process.hrtime.bigint() - t0) / 1e9;
 
 // CPU time as well as wall time: the machine may be shared (process CPU time
 // also counts V8's helper threads, which only flatters the reference).
-let best = Infinity, bestCpu = Infinity, tokens = 0, checksum = 0;
+let best = Infinity, bestCpu = Infinity, first = 0, tokens = 0, checksum = 0;
 for (let p = 0; p < passes; ++p) {
   let hash = 0x811c9dc5, count = 0;
   const cpu0 = process.cpuUsage();
@@ -35,11 +35,13 @@ for (let p = 0; p < passes; ++p) {
       ++count;
     }
   }
-  best = Math.min(best, Number(process.hrtime.bigint() - t0) / 1e9);
+  const seconds = Number(process.hrtime.bigint() - t0) / 1e9;
+  if (p === 0) first = seconds;
+  best = Math.min(best, seconds);
   const cpu = process.cpuUsage(cpu0);
   bestCpu = Math.min(bestCpu, (cpu.user + cpu.system) / 1e6);
   tokens = count;
   checksum = hash;
 }
 console.log(JSON.stringify({ version, node: process.version, bytes, docs: docs.length, tokens, checksum,
-                             load_seconds: loadSeconds, seconds: best, cpu_seconds: bestCpu }));
+                             load_seconds: loadSeconds, seconds: best, cpu_seconds: bestCpu, first_seconds: first }));
