@@ -1,0 +1,163 @@
+// Backbone benchmarks (issue 6). Input for every latency figure: two
+// 384×384 RGB views (144 visual tokens each), a 24-token text prompt inside
+// the chat template, and the state token.
+//
+//   bench_vlm tiny [--repeats N]
+//       tiny random checkpoint (float32) on CPU: preprocessing and forward ms.
+//   bench_vlm 2b [--layers 14] [--repeats N] [--dir DIR] [--keep]
+//       Qwen3-VL-2B shapes with random bf16 weights, written to $TMPDIR by a
+//       child process (so writing does not count towards this process's
+//       RSS) unless --dir names an existing one, deleted afterwards unless
+//       --keep. Reports the kept tensors' bytes against peak RSS after the
+//       truncated load with every kept page touched, then forward ms in bf16.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "core/timer.h"
+#include "vlm/image_preprocess.h"
+#include "vlm/model.h"
+#include "vlm/position_ids.h"
+#include "vlm/random_checkpoint.h"
+
+namespace {
+
+using namespace sensvla;
+using namespace sensvla::vlm;
+
+// Peak resident set (VmHWM) in bytes.
+uint64_t peak_rss() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;
+  return 0;
+}
+
+BackboneInput bench_input(const Qwen3VLConfig& c, int64_t max_pixels, double* preprocess_ms) {
+  auto gen = at::detail::createCPUGenerator(1);
+  std::vector<torch::Tensor> views = {torch::randint(0, 256, {384, 384, 3}, gen, torch::kInt64).to(torch::kUInt8),
+                                      torch::randint(0, 256, {384, 384, 3}, gen, torch::kInt64).to(torch::kUInt8)};
+  Stopwatch w;
+  auto pre = preprocess_views(views, c.image, max_pixels);
+  *preprocess_ms = w.millis();
+  std::vector<int64_t> text;
+  for (int64_t i = 0; i < 24; ++i) text.push_back(1000 + i * 37);
+  BackboneInput in;
+  in.ids = {build_prompt_ids(text, pre.grids, c.vision.spatial_merge_size)};
+  in.pixel_values = pre.pixel_values;
+  in.grids = pre.grids;
+  in.state = torch::randn({1, kStateDim}, gen, torch::kFloat32);
+  return in;
+}
+
+// Median forward time over `repeats` runs after one warm-up.
+double time_forward(Qwen3VL& m, const BackboneInput& in, int repeats, int64_t* tokens) {
+  torch::NoGradGuard no_grad;
+  *tokens = m->forward(in).hidden.size(1);
+  std::vector<double> ms;
+  for (int i = 0; i < repeats; ++i) {
+    Stopwatch w;
+    auto out = m->forward(in);
+    ms.push_back(w.millis());
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
+std::string flag(int argc, char** argv, const std::string& name, const std::string& fallback) {
+  for (int i = 2; i + 1 < argc; ++i)
+    if (argv[i] == name) return argv[i + 1];
+  return fallback;
+}
+bool has(int argc, char** argv, const std::string& name) {
+  for (int i = 2; i < argc; ++i)
+    if (argv[i] == name) return true;
+  return false;
+}
+
+int bench_tiny(int repeats) {
+  auto dir = (std::filesystem::temp_directory_path() / "sensvla-bench-vlm-tiny").string();
+  write_random_checkpoint(dir, tiny_qwen3vl_config(), {});
+  Qwen3VLOptions o;
+  o.n_layers = 3;  // configs/tiny.toml
+  o.state_mlp_hidden = 64;
+  auto m = load_qwen3vl(dir, o).model;
+  double pre_ms = 0;
+  auto in = bench_input(m->config, 0, &pre_ms);
+  int64_t tokens = 0;
+  double ms = time_forward(m, in, repeats, &tokens);
+  std::printf("tiny (3 of 4 blocks, f32, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.1f ms (median of %d)\n",
+              at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
+  std::filesystem::remove_all(dir);
+  return 0;
+}
+
+int bench_2b(int argc, char** argv) {
+  int64_t layers = std::stoll(flag(argc, argv, "--layers", "14"));
+  int repeats = std::stoi(flag(argc, argv, "--repeats", "2"));
+  std::string dir = flag(argc, argv, "--dir", "");
+  bool made = dir.empty();
+  if (made) {
+    dir = (std::filesystem::temp_directory_path() / "sensvla-bench-vlm-2b").string();
+    Stopwatch w;
+    std::string cmd = std::string(argv[0]) + " write-2b " + dir;
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "writing the 2B checkpoint failed\n");
+      return 1;
+    }
+    std::printf("wrote random 2B checkpoint (bf16) in %.1f s\n", w.seconds());
+  }
+  uint64_t base = peak_rss();
+  Qwen3VLOptions o;
+  o.n_layers = layers;
+  o.dtype = torch::kBFloat16;
+  Stopwatch load;
+  auto loaded = load_qwen3vl(dir, o);
+  double load_s = load.seconds();
+  {
+    // Touch every kept byte, as a forward would: the figure then counts the
+    // whole model resident, not just the pages read so far.
+    torch::NoGradGuard no_grad;
+    double sink = 0;
+    for (const auto& p : loaded.model->parameters()) sink += p.to(torch::kFloat32).sum().item<double>() * 0;
+    (void)sink;
+  }
+  uint64_t kept = loaded.report.bytes, peak = peak_rss();
+  std::printf("2B shape, %lld of 28 blocks, bf16: kept tensors %.3f GB; peak RSS %.3f GB = %.3f x kept "
+              "(%.3f GB before loading); load %.2f s, %lld tensors of dropped blocks not read\n",
+              static_cast<long long>(layers), kept / 1e9, peak / 1e9, static_cast<double>(peak) / kept, base / 1e9,
+              load_s, static_cast<long long>(loaded.report.dropped));
+  double pre_ms = 0;
+  auto in = bench_input(loaded.model->config, 448 * 448, &pre_ms);
+  int64_t tokens = 0;
+  double ms = time_forward(loaded.model, in, repeats, &tokens);
+  std::printf("2B shape forward (%lld blocks, bf16, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.0f ms "
+              "(median of %d)\n",
+              static_cast<long long>(layers), at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
+  if (made && !has(argc, argv, "--keep")) std::filesystem::remove_all(dir);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string mode = argc > 1 ? argv[1] : "";
+  if (mode == "tiny") return bench_tiny(std::stoi(flag(argc, argv, "--repeats", "5")));
+  if (mode == "2b") return bench_2b(argc, argv);
+  if (mode == "write-2b" && argc > 2) {
+    RandomCheckpointOptions o;
+    o.dtype = torch::kBFloat16;
+    o.shards = 4;
+    write_random_checkpoint(argv[2], qwen3vl_2b_config(), o);
+    return 0;
+  }
+  std::fprintf(stderr, "usage: bench_vlm tiny [--repeats N] | 2b [--layers N] [--repeats N] [--dir DIR] [--keep]\n");
+  return 2;
+}
