@@ -20,8 +20,7 @@ AddedTokenMatcher::AddedTokenMatcher(const std::vector<AddedToken>& tokens) : no
         next = static_cast<int32_t>(nodes_.size());
         nodes_.emplace_back();
         auto& kids = nodes_[node].children;
-        kids.insert(std::lower_bound(kids.begin(), kids.end(), std::make_pair(byte, int32_t{0})),
-                    {byte, next});
+        kids.insert(std::lower_bound(kids.begin(), kids.end(), std::make_pair(byte, int32_t{0})), {byte, next});
       }
       node = next;
     }

@@ -24,9 +24,9 @@ class AddedTokenMatcher {
   explicit AddedTokenMatcher(const std::vector<AddedToken>& tokens);
 
   struct Match {
-    size_t begin = 0;   // byte offset in the text
-    size_t length = 0;  // 0: no match
-    int32_t token = -1; // index into the token list given to the constructor
+    size_t begin = 0;    // byte offset in the text
+    size_t length = 0;   // 0: no match
+    int32_t token = -1;  // index into the token list given to the constructor
   };
   // The leftmost-longest match at or after `from`.
   Match find(std::string_view text, size_t from) const;
@@ -34,13 +34,13 @@ class AddedTokenMatcher {
  private:
   struct Node {
     std::vector<std::pair<unsigned char, int32_t>> children;  // sorted by byte
-    int32_t token = -1;                                        // token ending here
+    int32_t token = -1;                                       // token ending here
   };
   int32_t child(int32_t node, unsigned char byte) const;
   size_t longest_at(std::string_view text, size_t at, int32_t* token) const;
 
-  std::vector<Node> nodes_;           // nodes_[0] is the root
-  std::bitset<256> first_bytes_;      // bytes some token starts with, to skip fast
+  std::vector<Node> nodes_;       // nodes_[0] is the root
+  std::bitset<256> first_bytes_;  // bytes some token starts with, to skip fast
 };
 
 }  // namespace sensvla::text

@@ -9,7 +9,9 @@
 namespace sensvla::text {
 namespace {
 
-bool stands_for_itself(int b) { return (b >= 0x21 && b <= 0x7E) || (b >= 0xA1 && b <= 0xAC) || (b >= 0xAE && b <= 0xFF); }
+bool stands_for_itself(int b) {
+  return (b >= 0x21 && b <= 0x7E) || (b >= 0xA1 && b <= 0xAC) || (b >= 0xAE && b <= 0xFF);
+}
 
 std::array<char32_t, 256> build_table() {
   std::array<char32_t, 256> table{};

@@ -16,9 +16,9 @@ namespace {
 
 void nfc_chunk(std::string_view chunk, std::string* out) {
   utf8proc_uint8_t* result = nullptr;
-  utf8proc_ssize_t n = utf8proc_map(reinterpret_cast<const utf8proc_uint8_t*>(chunk.data()),
-                                    static_cast<utf8proc_ssize_t>(chunk.size()), &result,
-                                    static_cast<utf8proc_option_t>(UTF8PROC_STABLE | UTF8PROC_COMPOSE));
+  utf8proc_ssize_t n =
+      utf8proc_map(reinterpret_cast<const utf8proc_uint8_t*>(chunk.data()), static_cast<utf8proc_ssize_t>(chunk.size()),
+                   &result, static_cast<utf8proc_option_t>(UTF8PROC_STABLE | UTF8PROC_COMPOSE));
   if (n < 0) {
     // Callers validate UTF-8 first, so this is a broken invariant, not bad data.
     throw_internal(std::string("utf8proc NFC failed: ") + utf8proc_errmsg(n));
@@ -51,8 +51,8 @@ size_t next_char(std::string_view text, size_t at, utf8proc_int32_t* cp) {
 }  // namespace
 
 void nfc_append(std::string_view text, std::string* out) {
-  size_t copied = 0;     // text[0, copied) is already in *out
-  size_t prev = 0;       // start of the character before `at`
+  size_t copied = 0;  // text[0, copied) is already in *out
+  size_t prev = 0;    // start of the character before `at`
   size_t at = 0;
   while (at < text.size()) {
     if (static_cast<unsigned char>(text[at]) < 0x80) {

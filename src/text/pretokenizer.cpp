@@ -36,8 +36,8 @@ struct MatchScratch {
 bool next_match(const pcre2_code* code, bool jit, std::string_view text, size_t offset, MatchScratch* scratch,
                 size_t* begin, size_t* end) {
   const auto* subject = reinterpret_cast<PCRE2_SPTR>(text.data());
-  int rc = jit ? pcre2_jit_match(code, subject, text.size(), offset, 0, scratch->data, nullptr)
-               : PCRE2_ERROR_JIT_STACKLIMIT;
+  int rc =
+      jit ? pcre2_jit_match(code, subject, text.size(), offset, 0, scratch->data, nullptr) : PCRE2_ERROR_JIT_STACKLIMIT;
   if (rc == PCRE2_ERROR_JIT_STACKLIMIT) {
     rc = pcre2_match(code, subject, text.size(), offset, PCRE2_NO_UTF_CHECK, scratch->data, nullptr);
   }
@@ -54,11 +54,11 @@ bool next_match(const pcre2_code* code, bool jit, std::string_view text, size_t 
 RegexSplitter::RegexSplitter(const std::string& pattern) : pattern_(pattern) {
   int error = 0;
   PCRE2_SIZE error_offset = 0;
-  code_ = pcre2_compile(reinterpret_cast<PCRE2_SPTR>(pattern.data()), pattern.size(), PCRE2_UTF | PCRE2_UCP,
-                        &error, &error_offset, nullptr);
+  code_ = pcre2_compile(reinterpret_cast<PCRE2_SPTR>(pattern.data()), pattern.size(), PCRE2_UTF | PCRE2_UCP, &error,
+                        &error_offset, nullptr);
   if (code_ == nullptr) {
-    throw_bad_input("pre-tokenizer regex does not compile at pattern offset " + std::to_string(error_offset) +
-                    ": " + pcre2_message(error));
+    throw_bad_input("pre-tokenizer regex does not compile at pattern offset " + std::to_string(error_offset) + ": " +
+                    pcre2_message(error));
   }
   // Without JIT support in the library the interpreter gives identical matches, only slower.
   jit_ = pcre2_jit_compile(code_, PCRE2_JIT_COMPLETE) == 0;

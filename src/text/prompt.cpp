@@ -25,7 +25,9 @@ SpecialIds special_ids(const Tokenizer& tokenizer) {
           required_id(tokenizer, "<|image_pad|>")};
 }
 
-void append(std::vector<int32_t>* ids, const std::vector<int32_t>& more) { ids->insert(ids->end(), more.begin(), more.end()); }
+void append(std::vector<int32_t>* ids, const std::vector<int32_t>& more) {
+  ids->insert(ids->end(), more.begin(), more.end());
+}
 
 TokenRange append_view(const SpecialIds& s, int64_t pads, std::vector<int32_t>* ids) {
   ids->push_back(s.vision_start);

@@ -51,8 +51,13 @@ class WordCache {
     size_t i = h & mask();
     while (slots_[i].key_len != 0) i = (i + 1) & mask();
     Slot& s = slots_[i];
-    s = Slot{h, head(word), static_cast<uint32_t>(keys_.size()), static_cast<uint32_t>(ids_.size()), ids[0],
-             static_cast<uint16_t>(word.size()), static_cast<uint16_t>(n)};
+    s = Slot{h,
+             head(word),
+             static_cast<uint32_t>(keys_.size()),
+             static_cast<uint32_t>(ids_.size()),
+             ids[0],
+             static_cast<uint16_t>(word.size()),
+             static_cast<uint16_t>(n)};
     if (word.size() > 8) keys_.append(word.substr(8));
     if (n > 1) ids_.insert(ids_.end(), ids, ids + n);
     ++entries_;
@@ -129,7 +134,8 @@ Tokenizer::Tokenizer(const TokenizerSpec& spec)
       instance_(next_instance.fetch_add(1)) {
   id_limit_ = bpe_.id_limit();
   for (const auto& t : added_) {
-    if (t.id < 0) throw_bad_input(spec.source + ": added token '" + t.content + "' has negative id " + std::to_string(t.id));
+    if (t.id < 0)
+      throw_bad_input(spec.source + ": added token '" + t.content + "' has negative id " + std::to_string(t.id));
     id_limit_ = std::max(id_limit_, static_cast<size_t>(t.id) + 1);
   }
   added_index_.assign(id_limit_, -1);
@@ -154,9 +160,7 @@ std::vector<Tokenizer::Section> Tokenizer::split_added_tokens(std::string_view t
   return sections;
 }
 
-std::string Tokenizer::normalize(std::string_view section) const {
-  return nfc_ ? nfc(section) : std::string(section);
-}
+std::string Tokenizer::normalize(std::string_view section) const { return nfc_ ? nfc(section) : std::string(section); }
 
 std::vector<int32_t> Tokenizer::encode(std::string_view text) const {
   require_valid_utf8(text, "encode");
@@ -209,10 +213,12 @@ std::string Tokenizer::decode(const std::vector<int32_t>& ids, bool skip_special
     }
     int32_t added = added_index_[static_cast<size_t>(id)];
     if (added >= 0) {
-      if (!(skip_special && added_[static_cast<size_t>(added)].special)) bytes += added_[static_cast<size_t>(added)].content;
+      if (!(skip_special && added_[static_cast<size_t>(added)].special))
+        bytes += added_[static_cast<size_t>(added)].content;
       continue;
     }
-    if (static_cast<size_t>(id) >= bpe_.id_limit() || bpe_.token_bytes(id).empty()) throw_bad_input("decode: ids[" + std::to_string(i) + "] = " + std::to_string(id) + " is not a token");
+    if (static_cast<size_t>(id) >= bpe_.id_limit() || bpe_.token_bytes(id).empty())
+      throw_bad_input("decode: ids[" + std::to_string(i) + "] = " + std::to_string(id) + " is not a token");
     bytes += bpe_.token_bytes(id);
   }
   return to_valid_utf8(bytes);

@@ -40,8 +40,8 @@ class Tokenizer {
 
   // The pipeline's stages, exposed for tests and the reference pipeline.
   struct Section {
-    std::string_view text;    // plain text (added_token < 0) or the token's content
-    int32_t added_id = -1;    // id of the added token, or -1
+    std::string_view text;  // plain text (added_token < 0) or the token's content
+    int32_t added_id = -1;  // id of the added token, or -1
   };
   std::vector<Section> split_added_tokens(std::string_view text) const;
   std::string normalize(std::string_view section) const;  // NFC, or a copy
@@ -64,7 +64,7 @@ class Tokenizer {
   AddedTokenMatcher matcher_;
   std::vector<int32_t> added_index_;  // id -> index into added_, or -1
   size_t id_limit_ = 0;
-  uint64_t instance_;                 // tells per-thread caches which tokenizer they hold
+  uint64_t instance_;  // tells per-thread caches which tokenizer they hold
 };
 
 }  // namespace sensvla::text

@@ -78,8 +78,8 @@ TEST(Bpe, RejectsMergesOfUnknownTokens) {
 // Random words over bytes that the Qwen3 vocabulary merges a lot (letters,
 // spaces, UTF-8 of common CJK and Cyrillic) and raw random bytes.
 std::string random_word(std::mt19937* gen, size_t length) {
-  static const std::vector<std::string> alphabet = {"a", "e", "t", "in", "er", " ", "th", "ing", "s", "中", "国",
-                                                    "ь", "ст", "0", "1", "!", "\n", "é", "😀"};
+  static const std::vector<std::string> alphabet = {"a",  "e", "t",  "in", "er", " ", "th", "ing", "s", "中",
+                                                    "国", "ь", "ст", "0",  "1",  "!", "\n", "é",   "😀"};
   std::uniform_int_distribution<size_t> pick(0, alphabet.size() - 1);
   std::uniform_int_distribution<int> byte(0, 255);
   std::string word;

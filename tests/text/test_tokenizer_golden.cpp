@@ -42,9 +42,9 @@ TEST(Qwen3Tokenizer, GoldenIdsFromTheJsReference) {
   for (size_t i = 0; i < corpus.size(); ++i) {
     std::vector<int32_t> ids = qwen3().encode(corpus[i]);
     if (ids != golden[i].get<std::vector<int32_t>>()) {
-      if (++mismatches <= 5) ADD_FAILURE() << "line " << i + 1 << ": " << nlohmann::json(corpus[i]).dump()
-                                           << "\n  ours " << nlohmann::json(ids).dump()
-                                           << "\n  js   " << golden[i].dump();
+      if (++mismatches <= 5)
+        ADD_FAILURE() << "line " << i + 1 << ": " << nlohmann::json(corpus[i]).dump() << "\n  ours "
+                      << nlohmann::json(ids).dump() << "\n  js   " << golden[i].dump();
     }
   }
   EXPECT_EQ(mismatches, 0u) << "of " << corpus.size();
@@ -131,7 +131,7 @@ TEST(Qwen3Tokenizer, WhitespaceSplitsLikeTheReferenceRegex) {
     return out;
   };
   using W = std::vector<std::string>;
-  EXPECT_EQ(words("a   b"), (W{"a", "  ", " b"}));          // \s+(?!\S) leaves one space for the word
+  EXPECT_EQ(words("a   b"), (W{"a", "  ", " b"}));  // \s+(?!\S) leaves one space for the word
   EXPECT_EQ(words("x \r\n\r\ny"), (W{"x", " \r\n\r\n", "y"}));
   EXPECT_EQ(words("I'LL go"), (W{"I", "'LL", " go"}));      // (?i:...) contractions
   EXPECT_EQ(words("12345"), (W{"1", "2", "3", "4", "5"}));  // one digit per word

@@ -24,9 +24,9 @@ bool reference_available(std::string* why) {
   return true;
 }
 
-#define SKIP_WITHOUT_NODE()                   \
-  do {                                        \
-    std::string why;                          \
+#define SKIP_WITHOUT_NODE()                              \
+  do {                                                   \
+    std::string why;                                     \
     if (!reference_available(&why)) GTEST_SKIP() << why; \
   } while (0)
 
@@ -50,8 +50,8 @@ void expect_same_encoding(const std::vector<std::string>& strings) {
   for (size_t i = 0; i < strings.size(); ++i) {
     std::vector<int32_t> ours = qwen3().encode(strings[i]);
     if (ours != reference[i].get<std::vector<int32_t>>() && ++mismatches <= 5) {
-      ADD_FAILURE() << nlohmann::json(strings[i]).dump() << "\n  ours " << nlohmann::json(ours).dump()
-                    << "\n  js   " << reference[i].dump();
+      ADD_FAILURE() << nlohmann::json(strings[i]).dump() << "\n  ours " << nlohmann::json(ours).dump() << "\n  js   "
+                    << reference[i].dump();
     }
   }
   EXPECT_EQ(mismatches, 0u);
@@ -67,11 +67,21 @@ TEST(Qwen3Interop, CorpusMatchesNodeLive) {
 // combining marks, apostrophes, emoji parts, special-token fragments.
 std::vector<std::string> random_strings(size_t count, uint32_t seed) {
   static const std::vector<std::string> pool = {
-      "a", "Z", "é", "e", "\u0301", "\u0323", "\u0308", "ß", "中", "の", "한", "\u1100", "\u1161", "\u11a8", "ж",
-      "Ж", "ع", "ह", "\u093c", "ก", "\u0e31", "1", "9", "٣", "１", "²", " ", "  ", "\t", "\n", "\r", "\r\n",
-      "\u00a0", "\u3000", "\u2028", "\u000b", "\u000c", "'", "’", "s", "S", "ll", "LL", "re", "!", "?", ".", ",",
-      "-", "_", "(", "\"", "#", "<", "|", ">", "😀", "👍", "\U0001F3FD", "\u200d", "\ufe0f", "🇩", "🇪", "<|im_end|>",
-      "<|im_start|>", "<think>", "\u0000", "\u007f", "\ufffd", "\u212b", "\u2126", "x", "y", "0",
+      "a",       "Z",      "é",      "e",          "\u0301",
+      "\u0323",  "\u0308", "ß",      "中",         "の",
+      "한",      "\u1100", "\u1161", "\u11a8",     "ж",
+      "Ж",       "ع",      "ह",      "\u093c",     "ก",
+      "\u0e31",  "1",      "9",      "٣",          "１",
+      "²",       " ",      "  ",     "\t",         "\n",
+      "\r",      "\r\n",   "\u00a0", "\u3000",     "\u2028",
+      "\u000b",  "\u000c", "'",      "’",          "s",
+      "S",       "ll",     "LL",     "re",         "!",
+      "?",       ".",      ",",      "-",          "_",
+      "(",       "\"",     "#",      "<",          "|",
+      ">",       "😀",      "👍",      "\U0001F3FD", "\u200d",
+      "\ufe0f",  "🇩",      "🇪",      "<|im_end|>", "<|im_start|>",
+      "<think>", "\u0000", "\u007f", "\ufffd",     "\u212b",
+      "\u2126",  "x",      "y",      "0",
   };
   std::mt19937 gen(seed);
   std::vector<std::string> out;

@@ -24,7 +24,9 @@ std::string load_error(const json& j) {
   return "";
 }
 
-bool contains(const std::string& haystack, const std::string& needle) { return haystack.find(needle) != std::string::npos; }
+bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
 
 TEST(TokenizerJson, AcceptsTheSupportedShape) { EXPECT_EQ(load_error(tiny_tokenizer_json({{"a", "b"}})), ""); }
 

@@ -17,13 +17,13 @@ TEST(Utf8, AcceptsWellFormedText) {
 }
 
 TEST(Utf8, FindsTheFirstIllFormedByte) {
-  EXPECT_EQ(find_invalid_utf8("abc\x80"), 3u);                  // stray continuation byte
-  EXPECT_EQ(find_invalid_utf8("ab\xC0\x80"), 2u);               // overlong NUL
-  EXPECT_EQ(find_invalid_utf8("\xE0\x80\x80"), 0u);             // overlong 3-byte
-  EXPECT_EQ(find_invalid_utf8("x\xED\xA0\x80"), 1u);            // surrogate U+D800
-  EXPECT_EQ(find_invalid_utf8("12345678\xF4\x90\x80\x80"), 8u); // above U+10FFFF
-  EXPECT_EQ(find_invalid_utf8("ok\xE4\xB8"), 2u);               // truncated at the end
-  EXPECT_EQ(find_invalid_utf8("\xF5"), 0u);                     // never a lead byte
+  EXPECT_EQ(find_invalid_utf8("abc\x80"), 3u);                   // stray continuation byte
+  EXPECT_EQ(find_invalid_utf8("ab\xC0\x80"), 2u);                // overlong NUL
+  EXPECT_EQ(find_invalid_utf8("\xE0\x80\x80"), 0u);              // overlong 3-byte
+  EXPECT_EQ(find_invalid_utf8("x\xED\xA0\x80"), 1u);             // surrogate U+D800
+  EXPECT_EQ(find_invalid_utf8("12345678\xF4\x90\x80\x80"), 8u);  // above U+10FFFF
+  EXPECT_EQ(find_invalid_utf8("ok\xE4\xB8"), 2u);                // truncated at the end
+  EXPECT_EQ(find_invalid_utf8("\xF5"), 0u);                      // never a lead byte
 }
 
 TEST(Utf8, RequireValidNamesTheOffsetAndByte) {
@@ -38,10 +38,10 @@ TEST(Utf8, RequireValidNamesTheOffsetAndByte) {
 
 TEST(Utf8, LossyDecodingReplacesMaximalSubparts) {
   const std::string fffd = "\xEF\xBF\xBD";
-  EXPECT_EQ(to_valid_utf8("a\xF0\x9F\x98"), "a" + fffd);            // one truncated sequence, one U+FFFD
-  EXPECT_EQ(to_valid_utf8("\xC0\x80"), fffd + fffd);                // two bytes that never start a sequence
+  EXPECT_EQ(to_valid_utf8("a\xF0\x9F\x98"), "a" + fffd);  // one truncated sequence, one U+FFFD
+  EXPECT_EQ(to_valid_utf8("\xC0\x80"), fffd + fffd);      // two bytes that never start a sequence
   EXPECT_EQ(to_valid_utf8("\xE4\xB8z"), fffd + "z");
-  EXPECT_EQ(to_valid_utf8("\xED\xA0\x80"), fffd + fffd + fffd);     // surrogate: the lead is alone
+  EXPECT_EQ(to_valid_utf8("\xED\xA0\x80"), fffd + fffd + fffd);  // surrogate: the lead is alone
   EXPECT_EQ(to_valid_utf8("fine é"), "fine é");
 }
 
@@ -61,10 +61,10 @@ TEST(ByteLevel, KnownSpellingsAndRoundTripOfEveryByte) {
 TEST(Nfc, ComposesAcrossTheAsciiBoundary) {
   EXPECT_EQ(nfc("Cafe\u0301 ok"), "Caf\u00e9 ok");
   EXPECT_EQ(nfc("e\u0301"), "\u00e9");
-  EXPECT_EQ(nfc("\u1100\u1161\u11a8"), "\uac01");          // Hangul jamo compose
-  EXPECT_EQ(nfc("\u212b"), "\u00c5");                      // singleton: ANGSTROM SIGN
-  EXPECT_EQ(nfc("q\u0307\u0323"), "q\u0323\u0307");        // canonical reordering
-  EXPECT_EQ(nfc("\u0958"), "\u0915\u093c");                // composition exclusion stays split
+  EXPECT_EQ(nfc("\u1100\u1161\u11a8"), "\uac01");    // Hangul jamo compose
+  EXPECT_EQ(nfc("\u212b"), "\u00c5");                // singleton: ANGSTROM SIGN
+  EXPECT_EQ(nfc("q\u0307\u0323"), "q\u0323\u0307");  // canonical reordering
+  EXPECT_EQ(nfc("\u0958"), "\u0915\u093c");          // composition exclusion stays split
   EXPECT_EQ(nfc("only ascii\r\n"), "only ascii\r\n");
 }
 
@@ -72,7 +72,8 @@ TEST(Nfc, ComposesAcrossTheAsciiBoundary) {
 // utf8proc on the whole string for every code point, alone and between
 // characters it could compose or reorder with.
 TEST(Nfc, FastPathEqualsUtf8procForEveryCodePoint) {
-  const char* contexts[][2] = {{"", ""}, {"a", "\u0301b"}, {"\u1100", "\u11a8"}, {"\u0b47", "\u0b3e"}, {"e\u0327", "x"}};
+  const char* contexts[][2] = {
+      {"", ""}, {"a", "\u0301b"}, {"\u1100", "\u11a8"}, {"\u0b47", "\u0b3e"}, {"e\u0327", "x"}};
   size_t checked = 0;
   for (char32_t cp = 0x80; cp <= 0x10FFFF; ++cp) {
     if (cp >= 0xD800 && cp <= 0xDFFF) continue;
