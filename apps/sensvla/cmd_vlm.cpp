@@ -32,7 +32,10 @@ struct MakeRandomArgs {
   bool json = false;
 };
 
-void make_random(const MakeRandomArgs& a) {
+void make_random(const MakeRandomArgs& args) {
+  // Issue 6 spells the presets qwen3vl-tiny / qwen3vl-2b: accept both.
+  MakeRandomArgs a = args;
+  if (a.preset.rfind("qwen3vl-", 0) == 0) a.preset = a.preset.substr(8);
   if (a.preset != "tiny" && a.preset != "2b") throw_bad_input("--preset: expected tiny or 2b, found '" + a.preset + "'");
   auto config = a.preset == "tiny" ? vlm::tiny_qwen3vl_config(a.layers > 0 ? a.layers : 4) : vlm::qwen3vl_2b_config();
   if (a.preset == "2b" && a.layers > 0) {
@@ -99,7 +102,7 @@ void setup(CLI::App& root) {
 
   auto* mk = vlm->add_subcommand("make-random", "Write a random Qwen3-VL checkpoint in the Hugging Face layout");
   auto ma = std::make_shared<MakeRandomArgs>();
-  mk->add_option("--preset", ma->preset, "tiny (every code path, small widths) or 2b (Qwen3-VL-2B shapes)")->required();
+  mk->add_option("--preset", ma->preset, "tiny (every code path, small widths) or 2b (Qwen3-VL-2B shapes); qwen3vl-tiny / qwen3vl-2b also accepted")->required();
   mk->add_option("--out", ma->out, "output directory")->required();
   mk->add_option("--layers", ma->layers, "decoder layers to write (default: tiny 4, 2b 28)");
   mk->add_option("--seed", ma->seed, "random seed (default 0)");
