@@ -7,7 +7,9 @@
 // (151668) is far from the limit and the model embeds int64 anyway.
 //
 // Thread-safety: a Tokenizer is immutable after load; encode() and decode()
-// may run concurrently. The word -> ids cache is per thread (see .cpp).
+// may run concurrently. The word -> ids cache is per thread (see .cpp): about
+// 8 MB per encoding thread, and a thread that alternates between two
+// tokenizers clears it at every switch.
 #pragma once
 
 #include <cstdint>

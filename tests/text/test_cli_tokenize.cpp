@@ -34,6 +34,13 @@ TEST(CliTokenize, JsonModeWritesOneDocument) {
   EXPECT_EQ(doc["ids"], nlohmann::json::parse("[[13048],[64,293]]"));
 }
 
+TEST(CliTokenize, JsonDecodeCollectsTexts) {
+  RunResult r = run(tokenize_command(" --decode --json"), "[13048]\n[64,293]\n");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json doc = nlohmann::json::parse(r.out);
+  EXPECT_EQ(doc["texts"], nlohmann::json::parse("[\"Hi\", \"a b\"]"));
+}
+
 TEST(CliTokenize, MalformedLineIsBadInputWithItsNumber) {
   RunResult r = run(tokenize_command(), "\"fine\"\nnot json\n");
   EXPECT_EQ(r.exit_code, 2);

@@ -98,6 +98,12 @@ TEST(TinyTokenizer, AddedTokensMatchLeftmostLongest) {
   EXPECT_EQ(t.encode("<|end|"), (std::vector<int32_t>{'<', '|', 'e', 'n', 'd', '|'}));
 }
 
+TEST(TinyTokenizer, EncodePlainTreatsAddedTokensAsText) {
+  Tokenizer t(parse_tokenizer_json(tiny_tokenizer_json({}).dump(), "tiny"));
+  EXPECT_EQ(t.encode_plain("<|end|>"), (std::vector<int32_t>{'<', '|', 'e', 'n', 'd', '|', '>'}));
+  EXPECT_EQ(t.decode(t.encode_plain("a<|end|>")), "a<|end|>");
+}
+
 TEST(TinyTokenizer, DecodeSkipsOnlySpecialTokensWhenAsked) {
   Tokenizer t(parse_tokenizer_json(tiny_tokenizer_json({}).dump(), "tiny"));
   std::vector<int32_t> ids = t.encode("a<|end|>b<|end|>x");
