@@ -3,9 +3,8 @@
 //                (tiny: tests and the demo; 2b: the real shapes, for benchmarks)
 //   check        load a checkpoint strictly through the weight table,
 //                optionally truncated, and report what was read
-#include <cstdio>
-
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "command.h"
@@ -36,7 +35,8 @@ void make_random(const MakeRandomArgs& args) {
   // Issue 6 spells the presets qwen3vl-tiny / qwen3vl-2b: accept both.
   MakeRandomArgs a = args;
   if (a.preset.rfind("qwen3vl-", 0) == 0) a.preset = a.preset.substr(8);
-  if (a.preset != "tiny" && a.preset != "2b") throw_bad_input("--preset: expected tiny or 2b, found '" + a.preset + "'");
+  if (a.preset != "tiny" && a.preset != "2b")
+    throw_bad_input("--preset: expected tiny or 2b, found '" + a.preset + "'");
   auto config = a.preset == "tiny" ? vlm::tiny_qwen3vl_config(a.layers > 0 ? a.layers : 4) : vlm::qwen3vl_2b_config();
   if (a.preset == "2b" && a.layers > 0) {
     config.text.num_hidden_layers = a.layers;
@@ -50,15 +50,21 @@ void make_random(const MakeRandomArgs& args) {
   Stopwatch timer;
   auto info = vlm::write_random_checkpoint(a.out, config, o);
   if (a.json) {
-    nlohmann::json j = {{"out", a.out},           {"preset", a.preset},         {"files", info.files},
-                        {"tensors", info.tensors}, {"parameters", info.parameters}, {"bytes", info.bytes},
-                        {"text_layers", config.text.num_hidden_layers},         {"seconds", timer.seconds()}};
+    nlohmann::json j = {{"out", a.out},
+                        {"preset", a.preset},
+                        {"files", info.files},
+                        {"tensors", info.tensors},
+                        {"parameters", info.parameters},
+                        {"bytes", info.bytes},
+                        {"text_layers", config.text.num_hidden_layers},
+                        {"seconds", timer.seconds()}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("%s: random Qwen3-VL (%s, %lld text layers): %lld tensors, %llu parameters, %llu bytes in %zu file(s)\n",
-                a.out.c_str(), a.preset.c_str(), static_cast<long long>(config.text.num_hidden_layers),
-                static_cast<long long>(info.tensors), static_cast<unsigned long long>(info.parameters),
-                static_cast<unsigned long long>(info.bytes), info.files.size());
+    std::printf(
+        "%s: random Qwen3-VL (%s, %lld text layers): %lld tensors, %llu parameters, %llu bytes in %zu file(s)\n",
+        a.out.c_str(), a.preset.c_str(), static_cast<long long>(config.text.num_hidden_layers),
+        static_cast<long long>(info.tensors), static_cast<unsigned long long>(info.parameters),
+        static_cast<unsigned long long>(info.bytes), info.files.size());
   }
 }
 
@@ -88,11 +94,12 @@ void check(const CheckArgs& a) {
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
-  std::printf("%s: %lld of %lld decoder blocks, %lld tensors (%llu bytes) loaded, %lld tensors of dropped blocks "
-              "not read, %zu unused\n",
-              a.dir.c_str(), static_cast<long long>(loaded.model->n_layers()),
-              static_cast<long long>(loaded.model->config.text.num_hidden_layers), static_cast<long long>(r.tensors),
-              static_cast<unsigned long long>(r.bytes), static_cast<long long>(r.dropped), r.unused.size());
+  std::printf(
+      "%s: %lld of %lld decoder blocks, %lld tensors (%llu bytes) loaded, %lld tensors of dropped blocks "
+      "not read, %zu unused\n",
+      a.dir.c_str(), static_cast<long long>(loaded.model->n_layers()),
+      static_cast<long long>(loaded.model->config.text.num_hidden_layers), static_cast<long long>(r.tensors),
+      static_cast<unsigned long long>(r.bytes), static_cast<long long>(r.dropped), r.unused.size());
   for (const auto& u : r.unused) std::printf("  unused %s\n", u.c_str());
 }
 
@@ -102,7 +109,10 @@ void setup(CLI::App& root) {
 
   auto* mk = vlm->add_subcommand("make-random", "Write a random Qwen3-VL checkpoint in the Hugging Face layout");
   auto ma = std::make_shared<MakeRandomArgs>();
-  mk->add_option("--preset", ma->preset, "tiny (every code path, small widths) or 2b (Qwen3-VL-2B shapes); qwen3vl-tiny / qwen3vl-2b also accepted")->required();
+  mk->add_option(
+        "--preset", ma->preset,
+        "tiny (every code path, small widths) or 2b (Qwen3-VL-2B shapes); qwen3vl-tiny / qwen3vl-2b also accepted")
+      ->required();
   mk->add_option("--out", ma->out, "output directory")->required();
   mk->add_option("--layers", ma->layers, "decoder layers to write (default: tiny 4, 2b 28)");
   mk->add_option("--seed", ma->seed, "random seed (default 0)");

@@ -93,8 +93,9 @@ int bench_tiny(int repeats) {
   auto in = bench_input(m->config, 0, &pre_ms);
   int64_t tokens = 0;
   double ms = time_forward(m, in, repeats, &tokens);
-  std::printf("tiny (3 of 4 blocks, f32, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.1f ms (median of %d)\n",
-              at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
+  std::printf(
+      "tiny (3 of 4 blocks, f32, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.1f ms (median of %d)\n",
+      at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
   std::filesystem::remove_all(dir);
   return 0;
 }
@@ -130,17 +131,19 @@ int bench_2b(int argc, char** argv) {
     (void)sink;
   }
   uint64_t kept = loaded.report.bytes, peak = peak_rss();
-  std::printf("2B shape, %lld of 28 blocks, bf16: kept tensors %.3f GB; peak RSS %.3f GB = %.3f x kept "
-              "(%.3f GB before loading); load %.2f s, %lld tensors of dropped blocks not read\n",
-              static_cast<long long>(layers), kept / 1e9, peak / 1e9, static_cast<double>(peak) / kept, base / 1e9,
-              load_s, static_cast<long long>(loaded.report.dropped));
+  std::printf(
+      "2B shape, %lld of 28 blocks, bf16: kept tensors %.3f GB; peak RSS %.3f GB = %.3f x kept "
+      "(%.3f GB before loading); load %.2f s, %lld tensors of dropped blocks not read\n",
+      static_cast<long long>(layers), kept / 1e9, peak / 1e9, static_cast<double>(peak) / kept, base / 1e9, load_s,
+      static_cast<long long>(loaded.report.dropped));
   double pre_ms = 0;
   auto in = bench_input(loaded.model->config, 448 * 448, &pre_ms);
   int64_t tokens = 0;
   double ms = time_forward(loaded.model, in, repeats, &tokens);
-  std::printf("2B shape forward (%lld blocks, bf16, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.0f ms "
-              "(median of %d)\n",
-              static_cast<long long>(layers), at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
+  std::printf(
+      "2B shape forward (%lld blocks, bf16, CPU, %d threads): %lld tokens, preprocess %.1f ms, forward %.0f ms "
+      "(median of %d)\n",
+      static_cast<long long>(layers), at::get_num_threads(), static_cast<long long>(tokens), pre_ms, ms, repeats);
   if (made && !has(argc, argv, "--keep")) std::filesystem::remove_all(dir);
   return 0;
 }

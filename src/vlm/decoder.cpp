@@ -14,8 +14,10 @@ torch::Tensor mrope_slot_axes(int64_t n_freqs, const std::vector<int64_t>& secti
   auto axes = torch::zeros({n_freqs}, torch::kInt64);
   auto a = axes.accessor<int64_t, 1>();
   for (int64_t j = 0; j < n_freqs; ++j) {
-    if (j % 3 == 1 && j < 3 * section[1]) a[j] = 1;
-    else if (j % 3 == 2 && j < 3 * section[2]) a[j] = 2;
+    if (j % 3 == 1 && j < 3 * section[1])
+      a[j] = 1;
+    else if (j % 3 == 2 && j < 3 * section[2])
+      a[j] = 2;
   }
   return axes;
 }
@@ -89,9 +91,7 @@ TextMlpImpl::TextMlpImpl(const TextConfig& c, const torch::TensorOptions& o) {
   down_proj = register_module("down_proj", LoraLinear(c.intermediate_size, c.hidden_size, o));
 }
 
-torch::Tensor TextMlpImpl::forward(const torch::Tensor& x) {
-  return down_proj(torch::silu(gate_proj(x)) * up_proj(x));
-}
+torch::Tensor TextMlpImpl::forward(const torch::Tensor& x) { return down_proj(torch::silu(gate_proj(x)) * up_proj(x)); }
 
 DecoderLayerImpl::DecoderLayerImpl(const TextConfig& c, const torch::TensorOptions& o) {
   input_layernorm = register_module("input_layernorm", RMSNorm(c.hidden_size, c.rms_norm_eps, o));
@@ -139,8 +139,8 @@ torch::Tensor TextModelImpl::forward(const torch::Tensor& inputs_embeds, const t
   for (size_t i = 0; i < layers->size(); ++i) {
     h = layers[i]->as<DecoderLayer>()->forward(h, cos, sin, mask);
     if (i < deepstack.size()) {
-      TORCH_CHECK(deepstack[i].size(0) == visual_index.size(0), "deepstack[", i, "]: expected ",
-                  visual_index.size(0), " rows (visual tokens), found ", deepstack[i].size(0));
+      TORCH_CHECK(deepstack[i].size(0) == visual_index.size(0), "deepstack[", i, "]: expected ", visual_index.size(0),
+                  " rows (visual tokens), found ", deepstack[i].size(0));
       h = h.reshape({b * t, d}).index_add(0, visual_index, deepstack[i].to(h.scalar_type())).view({b, t, d});
     }
     if (layer_outputs) layer_outputs->push_back(h);

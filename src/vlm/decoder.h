@@ -7,13 +7,13 @@
 // Dh head dim, F = Dh / 2 rotary frequencies, Nv visual tokens in the batch.
 #pragma once
 
-#include <optional>
-#include <vector>
-
 #include <torch/nn/module.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/pimpl.h>
 #include <torch/types.h>
+
+#include <optional>
+#include <vector>
 
 #include "vlm/layers.h"
 #include "vlm/lora.h"
@@ -88,11 +88,11 @@ struct TextModelImpl : torch::nn::Module {
                         std::vector<torch::Tensor>* layer_outputs = nullptr);
 
   TextConfig config;
-  Embedding embed_tokens{nullptr};    // [vocab, D]
+  Embedding embed_tokens{nullptr};        // [vocab, D]
   torch::nn::ModuleList layers{nullptr};  // n_layers DecoderLayer
-  RMSNorm norm{nullptr};              // [D]
-  torch::Tensor inv_freq;             // [F] float32 (not a checkpoint tensor)
-  torch::Tensor slot_axes;            // [F] int64
+  RMSNorm norm{nullptr};                  // [D]
+  torch::Tensor inv_freq;                 // [F] float32 (not a checkpoint tensor)
+  torch::Tensor slot_axes;                // [F] int64
 };
 TORCH_MODULE(TextModel);
 

@@ -4,10 +4,10 @@
 // patch as (C, T, py, px) and rows come in merge-block order.
 #include "vlm/image_preprocess.h"
 
+#include <torch/nn/functional/upsampling.h>
+
 #include <cfenv>
 #include <cmath>
-
-#include <torch/nn/functional/upsampling.h>
 
 #include "core/error.h"
 
@@ -16,8 +16,8 @@ namespace sensvla::vlm {
 std::pair<int64_t, int64_t> smart_resize(int64_t height, int64_t width, int64_t factor, int64_t min_pixels,
                                          int64_t max_pixels) {
   if (height < factor || width < factor)
-    throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) + ": each side must be >= " +
-                    std::to_string(factor) + " pixels");
+    throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) +
+                    ": each side must be >= " + std::to_string(factor) + " pixels");
   double h = static_cast<double>(height), w = static_cast<double>(width), f = static_cast<double>(factor);
   if (std::max(h, w) / std::min(h, w) > 200)
     throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) +
@@ -97,8 +97,8 @@ PreprocessedViews preprocess_views(const std::vector<torch::Tensor>& rgb_views, 
     parts.push_back(one.pixel_values);
     out.grids.push_back(one.grid);
   }
-  out.pixel_values = parts.empty() ? torch::zeros({0, 3 * c.temporal_patch_size * c.patch_size * c.patch_size})
-                                   : torch::cat(parts, 0);
+  out.pixel_values =
+      parts.empty() ? torch::zeros({0, 3 * c.temporal_patch_size * c.patch_size * c.patch_size}) : torch::cat(parts, 0);
   return out;
 }
 

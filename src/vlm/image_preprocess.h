@@ -6,10 +6,10 @@
 // Legend: H, W pixels; gh = H/16, gw = W/16 patches; P = 3·2·16·16 = 1536.
 #pragma once
 
+#include <torch/types.h>
+
 #include <utility>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "vlm/qwen3vl_config.h"
 #include "vlm/vision.h"

@@ -17,12 +17,12 @@
 // Legend: D in features, O out features, r rank, ... leading dims.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <torch/nn/module.h>
 #include <torch/nn/pimpl.h>
 #include <torch/types.h>
+
+#include <string>
+#include <vector>
 
 namespace sensvla {
 struct VlmConfig;
@@ -34,8 +34,8 @@ struct LoraSpec {
   int64_t rank = 16;
   double alpha = 16.0;
   double dropout = 0.05;
-  std::vector<int64_t> layers;        // decoder block indexes that get adapters
-  std::vector<std::string> targets;   // projection names: q_proj, k_proj, v_proj, o_proj, gate_proj, up_proj, down_proj
+  std::vector<int64_t> layers;       // decoder block indexes that get adapters
+  std::vector<std::string> targets;  // projection names: q_proj, k_proj, v_proj, o_proj, gate_proj, up_proj, down_proj
   torch::Dtype dtype = torch::kFloat32;  // of A and B
 };
 
@@ -52,10 +52,10 @@ struct LoraLinearImpl : torch::nn::Module {
   void merge();    // W += s·B·A; the adapter path is then skipped
   void unmerge();  // W -= s·B·A
 
-  torch::Tensor weight;          // [O, D] frozen base
+  torch::Tensor weight;                               // [O, D] frozen base
   std::shared_ptr<torch::nn::Module> lora_A, lora_B;  // children holding "weight" (PEFT's layout)
-  torch::Tensor a;               // [r, D] = lora_A.weight
-  torch::Tensor b;               // [O, r] = lora_B.weight
+  torch::Tensor a;                                    // [r, D] = lora_A.weight
+  torch::Tensor b;                                    // [O, r] = lora_B.weight
   int64_t rank = 0;
   double scale = 0.0;
   double dropout = 0.0;

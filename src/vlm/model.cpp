@@ -74,7 +74,8 @@ Qwen3VLImpl::Qwen3VLImpl(const Qwen3VLConfig& c, const Qwen3VLOptions& o) : conf
   visual = model->register_module("visual", VisionModel(c.vision, opts));
   language_model = model->register_module("language_model", TextModel(c.text, n, opts));
   if (o.state_mlp_hidden > 0)
-    state_mlp = register_module("state_mlp", StateMlp(kStateDim, o.state_mlp_hidden, c.text.hidden_size, o.device, o.seed));
+    state_mlp =
+        register_module("state_mlp", StateMlp(kStateDim, o.state_mlp_hidden, c.text.hidden_size, o.device, o.seed));
 }
 
 BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, std::vector<torch::Tensor>* layer_outputs) {

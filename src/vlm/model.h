@@ -17,14 +17,14 @@
 // Legend: B batch, T tokens (padded), D decoder width, N patches, P = 1536.
 #pragma once
 
+#include <torch/nn/module.h>
+#include <torch/nn/pimpl.h>
+#include <torch/types.h>
+
 #include <memory>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <torch/nn/module.h>
-#include <torch/nn/pimpl.h>
-#include <torch/types.h>
 
 #include "vlm/decoder.h"
 #include "vlm/qwen3vl_config.h"
@@ -39,11 +39,11 @@ struct VlmConfig;
 namespace sensvla::vlm {
 
 struct Qwen3VLOptions {
-  int64_t n_layers = 0;                   // decoder blocks kept; 0 = all
-  torch::Dtype dtype = torch::kFloat32;   // backbone weights and activations
+  int64_t n_layers = 0;                  // decoder blocks kept; 0 = all
+  torch::Dtype dtype = torch::kFloat32;  // backbone weights and activations
   torch::Device device = torch::kCPU;
-  int64_t state_mlp_hidden = 512;         // 0 = no state MLP
-  uint64_t seed = 0;                      // state MLP initialisation
+  int64_t state_mlp_hidden = 512;  // 0 = no state MLP
+  uint64_t seed = 0;               // state MLP initialisation
 };
 Qwen3VLOptions options_from_config(const VlmConfig& config);
 
@@ -64,9 +64,9 @@ struct TokenLayout {
 };
 
 struct BackboneOutput {
-  torch::Tensor hidden;      // C_vlm [B, T, D], model dtype
-  torch::Tensor mask;        // [B, T] bool: true = real token
-  torch::Tensor image_mask;  // [B, T] bool
+  torch::Tensor hidden;        // C_vlm [B, T, D], model dtype
+  torch::Tensor mask;          // [B, T] bool: true = real token
+  torch::Tensor image_mask;    // [B, T] bool
   torch::Tensor position_ids;  // [3, B, T] int64
   std::vector<TokenLayout> layout;
 };

@@ -43,8 +43,8 @@ RopeIndex rope_index(const std::vector<int64_t>& ids, const std::vector<Grid>& g
     while (i + run < n && ids[i + run] == image_token_id && run < count) ++run;
     if (run != count || (i + run < n && ids[i + run] == image_token_id && image >= grids.size()))
       throw_bad_input("token " + std::to_string(i) + ": image " + std::to_string(image - 1) + " has " +
-                      std::to_string(count) + " merged tokens but its <|image_pad|> run has " +
-                      std::to_string(run) + (run == count ? "+" : ""));
+                      std::to_string(count) + " merged tokens but its <|image_pad|> run has " + std::to_string(run) +
+                      (run == count ? "+" : ""));
     for (int64_t k = 0; k < count; ++k) {
       int64_t r = (k % per_frame) / gw, c = k % gw;
       p[0][i + k] = s + k / per_frame;

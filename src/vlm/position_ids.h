@@ -11,10 +11,10 @@
 // Legend: T tokens; grids in 16-px patches, merged by m = 2.
 #pragma once
 
+#include <torch/types.h>
+
 #include <cstdint>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "vlm/vision.h"
 

@@ -5,7 +5,6 @@
 #include "vlm/qwen3vl_config.h"
 
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
@@ -151,10 +150,13 @@ int64_t VisionConfig::pos_side() const { return std::llround(std::sqrt(static_ca
 
 void Qwen3VLConfig::validate(const std::string& source) const {
   const std::string tc = source + ": text_config.", vc = source + ": vision_config.";
-  for (auto [name, value] : {std::pair{"hidden_size", text.hidden_size}, {"num_hidden_layers", text.num_hidden_layers},
-                             {"num_attention_heads", text.num_attention_heads}, {"head_dim", text.head_dim},
+  for (auto [name, value] : {std::pair{"hidden_size", text.hidden_size},
+                             {"num_hidden_layers", text.num_hidden_layers},
+                             {"num_attention_heads", text.num_attention_heads},
+                             {"head_dim", text.head_dim},
                              {"num_key_value_heads", text.num_key_value_heads},
-                             {"intermediate_size", text.intermediate_size}, {"vocab_size", text.vocab_size}})
+                             {"intermediate_size", text.intermediate_size},
+                             {"vocab_size", text.vocab_size}})
     check(value > 0, tc + name, "expected > 0, found " + std::to_string(value));
   check(text.num_attention_heads % text.num_key_value_heads == 0, tc + "num_key_value_heads",
         "expected a divisor of num_attention_heads " + std::to_string(text.num_attention_heads) + ", found " +
@@ -172,9 +174,12 @@ void Qwen3VLConfig::validate(const std::string& source) const {
   check(text.hidden_act == "silu", tc + "hidden_act", "expected \"silu\", found \"" + text.hidden_act + "\"");
   check(text.rope_theta > 0, tc + "rope_theta", "expected > 0");
 
-  for (auto [name, value] : {std::pair{"depth", vision.depth}, {"hidden_size", vision.hidden_size},
-                             {"num_heads", vision.num_heads}, {"intermediate_size", vision.intermediate_size},
-                             {"patch_size", vision.patch_size}, {"temporal_patch_size", vision.temporal_patch_size},
+  for (auto [name, value] : {std::pair{"depth", vision.depth},
+                             {"hidden_size", vision.hidden_size},
+                             {"num_heads", vision.num_heads},
+                             {"intermediate_size", vision.intermediate_size},
+                             {"patch_size", vision.patch_size},
+                             {"temporal_patch_size", vision.temporal_patch_size},
                              {"spatial_merge_size", vision.spatial_merge_size}})
     check(value > 0, vc + name, "expected > 0, found " + std::to_string(value));
   check(vision.hidden_size % vision.num_heads == 0 && vision.head_dim() % 4 == 0, vc + "num_heads",
@@ -219,11 +224,15 @@ Qwen3VLConfig parse_qwen3vl_config(const std::string& config_json, const std::st
   c.vision = parse_vision(top.sub("vision_config"));
   c.image = parse_image(Section{pj, source + "/preprocessor_config.json", ""});
   // Tying is a top-level key in Hugging Face configs; some copy it into text_config.
-  if (top.has("tie_word_embeddings")) c.tie_word_embeddings = top.boolean("tie_word_embeddings");
-  else if (text.has("tie_word_embeddings")) c.tie_word_embeddings = text.boolean("tie_word_embeddings");
+  if (top.has("tie_word_embeddings"))
+    c.tie_word_embeddings = top.boolean("tie_word_embeddings");
+  else if (text.has("tie_word_embeddings"))
+    c.tie_word_embeddings = text.boolean("tie_word_embeddings");
   for (const char* key : {"torch_dtype", "dtype"}) {
-    if (top.has(key)) c.torch_dtype = top.string(key);
-    else if (text.has(key)) c.torch_dtype = text.string(key);
+    if (top.has(key))
+      c.torch_dtype = top.string(key);
+    else if (text.has(key))
+      c.torch_dtype = text.string(key);
   }
   if (top.has("image_token_id")) c.image_token_id = top.integer("image_token_id");
   if (top.has("video_token_id")) c.video_token_id = top.integer("video_token_id");
@@ -240,23 +249,23 @@ Qwen3VLConfig load_qwen3vl_config(const std::string& dir) {
 std::string qwen3vl_config_json(const Qwen3VLConfig& c) {
   const TextConfig& t = c.text;
   const VisionConfig& v = c.vision;
-  json text = {{"model_type", "qwen3_vl_text"},
-               {"hidden_size", t.hidden_size},
-               {"num_hidden_layers", t.num_hidden_layers},
-               {"num_attention_heads", t.num_attention_heads},
-               {"num_key_value_heads", t.num_key_value_heads},
-               {"head_dim", t.head_dim},
-               {"intermediate_size", t.intermediate_size},
-               {"vocab_size", t.vocab_size},
-               {"rms_norm_eps", t.rms_norm_eps},
-               {"hidden_act", t.hidden_act},
-               {"attention_bias", t.attention_bias},
-               {"rope_theta", t.rope_theta},
-               {"rope_scaling", {{"rope_type", "default"},
-                                 {"mrope_interleaved", t.mrope_interleaved},
-                                 {"mrope_section", t.mrope_section}}},
-               {"tie_word_embeddings", c.tie_word_embeddings},
-               {"dtype", c.torch_dtype}};
+  json text = {
+      {"model_type", "qwen3_vl_text"},
+      {"hidden_size", t.hidden_size},
+      {"num_hidden_layers", t.num_hidden_layers},
+      {"num_attention_heads", t.num_attention_heads},
+      {"num_key_value_heads", t.num_key_value_heads},
+      {"head_dim", t.head_dim},
+      {"intermediate_size", t.intermediate_size},
+      {"vocab_size", t.vocab_size},
+      {"rms_norm_eps", t.rms_norm_eps},
+      {"hidden_act", t.hidden_act},
+      {"attention_bias", t.attention_bias},
+      {"rope_theta", t.rope_theta},
+      {"rope_scaling",
+       {{"rope_type", "default"}, {"mrope_interleaved", t.mrope_interleaved}, {"mrope_section", t.mrope_section}}},
+      {"tie_word_embeddings", c.tie_word_embeddings},
+      {"dtype", c.torch_dtype}};
   json vision = {{"model_type", "qwen3_vl"},
                  {"depth", v.depth},
                  {"hidden_size", v.hidden_size},

@@ -16,7 +16,7 @@
 namespace sensvla::vlm {
 
 struct TextConfig {
-  int64_t hidden_size = 0;          // D
+  int64_t hidden_size = 0;  // D
   int64_t num_hidden_layers = 0;
   int64_t num_attention_heads = 0;  // H query heads
   int64_t num_key_value_heads = 0;  // KV heads; each serves H / KV query heads
@@ -37,13 +37,13 @@ struct VisionConfig {
   int64_t num_heads = 0;
   int64_t intermediate_size = 0;
   int64_t in_channels = 3;
-  int64_t patch_size = 0;           // pixels per patch side
-  int64_t temporal_patch_size = 0;  // frames per patch (a still image is repeated)
-  int64_t spatial_merge_size = 0;   // patches per merged-token side
-  int64_t out_hidden_size = 0;      // merger output = text hidden size
-  int64_t num_position_embeddings = 0;  // a square table, side sqrt(n)
+  int64_t patch_size = 0;                         // pixels per patch side
+  int64_t temporal_patch_size = 0;                // frames per patch (a still image is repeated)
+  int64_t spatial_merge_size = 0;                 // patches per merged-token side
+  int64_t out_hidden_size = 0;                    // merger output = text hidden size
+  int64_t num_position_embeddings = 0;            // a square table, side sqrt(n)
   std::vector<int64_t> deepstack_visual_indexes;  // ViT blocks tapped for DeepStack
-  std::string hidden_act;           // block MLP: gelu_pytorch_tanh or gelu
+  std::string hidden_act;                         // block MLP: gelu_pytorch_tanh or gelu
 
   int64_t patch_dim() const { return in_channels * temporal_patch_size * patch_size * patch_size; }
   int64_t head_dim() const { return hidden_size / num_heads; }

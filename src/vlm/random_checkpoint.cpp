@@ -4,10 +4,10 @@
 // needs more than one shard in memory.
 #include "vlm/random_checkpoint.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include <cmath>
 #include <filesystem>
-
-#include <ATen/CPUGeneratorImpl.h>
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
@@ -25,10 +25,12 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 torch::Tensor random_tensor(const WeightEntry& e, uint64_t seed, torch::Dtype dtype) {
   auto gen = at::detail::createCPUGenerator(seed);
   auto x = torch::randn(e.shape, gen, torch::kFloat32);
-  bool norm = ends_with(e.name, "norm.weight") || ends_with(e.name, "norm1.weight") || ends_with(e.name, "norm2.weight") ||
-              ends_with(e.name, "layernorm.weight");
-  if (norm) x = x.mul_(0.1).add_(1.0);  // scales near 1
-  else if (ends_with(e.name, ".bias")) x = x.mul_(0.02);
+  bool norm = ends_with(e.name, "norm.weight") || ends_with(e.name, "norm1.weight") ||
+              ends_with(e.name, "norm2.weight") || ends_with(e.name, "layernorm.weight");
+  if (norm)
+    x = x.mul_(0.1).add_(1.0);  // scales near 1
+  else if (ends_with(e.name, ".bias"))
+    x = x.mul_(0.02);
   else if (ends_with(e.name, "embed_tokens.weight") || ends_with(e.name, "pos_embed.weight")) {
     // unit-variance rows, like a trained table after its norm
   } else {

@@ -7,11 +7,11 @@
 // N(0, 1/fan_in)), not a trained model.
 #pragma once
 
+#include <torch/types.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "vlm/qwen3vl_config.h"
 

@@ -3,9 +3,9 @@
 // and the forward.
 #include "vlm/state_token.h"
 
-#include <cmath>
-
 #include <ATen/CPUGeneratorImpl.h>
+
+#include <cmath>
 
 namespace sensvla::vlm {
 namespace {
@@ -36,8 +36,8 @@ StateMlpImpl::StateMlpImpl(int64_t state_dim, int64_t hidden, int64_t width, con
 }
 
 torch::Tensor StateMlpImpl::forward(const torch::Tensor& state) {
-  TORCH_CHECK(state.dim() == 2 && state.size(1) == fc1->weight.size(1), "state: expected [B, ",
-              fc1->weight.size(1), "], found ", state.sizes());
+  TORCH_CHECK(state.dim() == 2 && state.size(1) == fc1->weight.size(1), "state: expected [B, ", fc1->weight.size(1),
+              "], found ", state.sizes());
   return fc2(torch::silu(fc1(state.to(fc1->weight.device(), torch::kFloat32))));
 }
 

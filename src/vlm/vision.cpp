@@ -12,8 +12,8 @@ namespace sensvla::vlm {
 namespace {
 
 void check_grid(const Grid& g, int64_t merge) {
-  TORCH_CHECK(g[0] >= 1 && g[1] >= merge && g[2] >= merge && g[1] % merge == 0 && g[2] % merge == 0,
-              "grid_thw (", g[0], ", ", g[1], ", ", g[2], "): h and w must be positive multiples of ", merge);
+  TORCH_CHECK(g[0] >= 1 && g[1] >= merge && g[2] >= merge && g[1] % merge == 0 && g[2] % merge == 0, "grid_thw (", g[0],
+              ", ", g[1], ", ", g[2], "): h and w must be positive multiples of ", merge);
 }
 
 // [h, w, ...] laid out row-major over the patch grid -> merge-block order.
@@ -70,7 +70,7 @@ std::pair<torch::Tensor, torch::Tensor> vision_rotary(const std::vector<Grid>& g
                                                       const torch::Device& device) {
   int64_t dim = head_dim / 2;  // half the head rotates with the row, half with the column
   auto inv_freq = 1.0 / torch::pow(10000.0, torch::arange(0, dim, 2, torch::kInt64).to(torch::kFloat32) / dim);
-  auto coords = patch_coordinates(grids, merge).to(torch::kFloat32);                // [N, 2]
+  auto coords = patch_coordinates(grids, merge).to(torch::kFloat32);                 // [N, 2]
   auto emb = (coords.unsqueeze(-1) * inv_freq.view({1, 1, -1})).reshape({-1, dim});  // [N, Dhv/2]: rows | cols
   emb = torch::cat({emb, emb}, -1).to(device);                                       // [N, Dhv]
   return {emb.cos(), emb.sin()};
@@ -151,14 +151,16 @@ torch::Tensor PatchMergerImpl::forward(const torch::Tensor& x) {
 VisionModelImpl::VisionModelImpl(const VisionConfig& c, const torch::TensorOptions& o) : config(c) {
   patch_embed = register_module("patch_embed", std::make_shared<torch::nn::Module>());
   patch_proj = patch_embed->register_module(
-      "proj", Linear(c.patch_dim(), c.hidden_size, true, o,
-                     std::vector<int64_t>{c.hidden_size, c.in_channels, c.temporal_patch_size, c.patch_size, c.patch_size}));
+      "proj",
+      Linear(c.patch_dim(), c.hidden_size, true, o,
+             std::vector<int64_t>{c.hidden_size, c.in_channels, c.temporal_patch_size, c.patch_size, c.patch_size}));
   pos_embed = register_module("pos_embed", Embedding(c.num_position_embeddings, c.hidden_size, o));
   blocks = register_module("blocks", torch::nn::ModuleList());
   for (int64_t i = 0; i < c.depth; ++i) blocks->push_back(VisionBlock(c, o));
   merger = register_module("merger", PatchMerger(c, false, o));
   deepstack_merger_list = register_module("deepstack_merger_list", torch::nn::ModuleList());
-  for (size_t i = 0; i < c.deepstack_visual_indexes.size(); ++i) deepstack_merger_list->push_back(PatchMerger(c, true, o));
+  for (size_t i = 0; i < c.deepstack_visual_indexes.size(); ++i)
+    deepstack_merger_list->push_back(PatchMerger(c, true, o));
 }
 
 VisionOutput VisionModelImpl::forward(const torch::Tensor& pixel_values, const std::vector<Grid>& grids) {

@@ -13,13 +13,13 @@
 // P = 3·2·16·16 patch values, M = N / m² merged tokens, Do = text width.
 #pragma once
 
-#include <array>
-#include <vector>
-
 #include <torch/nn/module.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/pimpl.h>
 #include <torch/types.h>
+
+#include <array>
+#include <vector>
 
 #include "vlm/layers.h"
 #include "vlm/qwen3vl_config.h"

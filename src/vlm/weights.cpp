@@ -26,7 +26,8 @@ void add_merger(std::vector<WeightEntry>& t, const std::string& p, const VisionC
 
 void add_vision(std::vector<WeightEntry>& t, const VisionConfig& v) {
   int64_t d = v.hidden_size, i = v.intermediate_size;
-  t.push_back({kVision + "patch_embed.proj.weight", {d, v.in_channels, v.temporal_patch_size, v.patch_size, v.patch_size}});
+  t.push_back(
+      {kVision + "patch_embed.proj.weight", {d, v.in_channels, v.temporal_patch_size, v.patch_size, v.patch_size}});
   t.push_back({kVision + "patch_embed.proj.bias", {d}});
   t.push_back({kVision + "pos_embed.weight", {v.num_position_embeddings, d}});
   for (int64_t b = 0; b < v.depth; ++b) {
@@ -106,7 +107,8 @@ LoadReport load_weights(torch::nn::Module& module, const Checkpoint& ckpt, const
   std::set<std::string> in_table;
   for (const auto& e : table) {
     in_table.insert(e.name);
-    if (e.load && !params.contains(e.name)) throw_internal("weight table entry '" + e.name + "' has no module parameter");
+    if (e.load && !params.contains(e.name))
+      throw_internal("weight table entry '" + e.name + "' has no module parameter");
   }
   for (const auto& p : params)
     if (!in_table.count(p.key()) && !owned_elsewhere(p.key()))
@@ -128,20 +130,24 @@ LoadReport load_weights(torch::nn::Module& module, const Checkpoint& ckpt, const
       throw_bad_input(ckpt.file_of(e.name)->path() + ": tensor '" + e.name + "': expected shape " +
                       shape_string(e.shape) + ", found " + shape_string(info.shape));
     if (!is_float(info.dtype))
-      throw_bad_input(ckpt.file_of(e.name)->path() + ": tensor '" + e.name + "': expected dtype BF16, F16 or F32, found " +
-                      dtype_name(info.dtype));
+      throw_bad_input(ckpt.file_of(e.name)->path() + ": tensor '" + e.name +
+                      "': expected dtype BF16, F16 or F32, found " + dtype_name(info.dtype));
     if (!e.load) continue;
     auto src = ckpt.tensor(e.name);
     auto& param = params[e.name];
-    if (src.scalar_type() == dtype && device.is_cpu()) param.set_data(src);
-    else param.set_data(src.to(device, dtype));
+    if (src.scalar_type() == dtype && device.is_cpu())
+      param.set_data(src);
+    else
+      param.set_data(src.to(device, dtype));
     ++report.tensors;
     report.bytes += info.nbytes();
   }
   for (const auto& name : ckpt.names()) {
     if (in_table.count(name)) continue;
-    if (is_dropped_layer(name, n_layers)) ++report.dropped;
-    else report.unused.push_back(name);
+    if (is_dropped_layer(name, n_layers))
+      ++report.dropped;
+    else
+      report.unused.push_back(name);
   }
   return report;
 }

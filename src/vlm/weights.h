@@ -9,13 +9,13 @@
 // their bytes (nor, in a sharded checkpoint, a shard holding only them).
 #pragma once
 
+#include <torch/nn/module.h>
+#include <torch/types.h>
+
 #include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <torch/nn/module.h>
-#include <torch/types.h>
 
 #include "core/safetensors.h"
 #include "vlm/qwen3vl_config.h"
@@ -36,11 +36,11 @@ std::vector<WeightEntry> qwen3vl_weight_table(const Qwen3VLConfig& config, int64
 bool is_dropped_layer(const std::string& name, int64_t n_layers);
 
 struct LoadReport {
-  int64_t tensors = 0;                   // loaded
-  uint64_t bytes = 0;                    // their size in the checkpoint
-  std::vector<std::string> unused;       // in the checkpoint, not in the table, not dropped
+  int64_t tensors = 0;              // loaded
+  uint64_t bytes = 0;               // their size in the checkpoint
+  std::vector<std::string> unused;  // in the checkpoint, not in the table, not dropped
   std::vector<std::string> absent_optional;
-  int64_t dropped = 0;                   // tensors of dropped blocks (not opened)
+  int64_t dropped = 0;  // tensors of dropped blocks (not opened)
 };
 
 // Fills every table entry of `module` from `checkpoint`, converting to
@@ -51,9 +51,8 @@ struct LoadReport {
 // parameters outside the table must satisfy `owned_elsewhere` (adapters,
 // the state MLP), otherwise it is an internal error: table and module
 // disagree.
-LoadReport load_weights(torch::nn::Module& module, const Checkpoint& checkpoint,
-                        const std::vector<WeightEntry>& table, int64_t n_layers, torch::Dtype dtype,
-                        const torch::Device& device,
+LoadReport load_weights(torch::nn::Module& module, const Checkpoint& checkpoint, const std::vector<WeightEntry>& table,
+                        int64_t n_layers, torch::Dtype dtype, const torch::Device& device,
                         const std::function<bool(const std::string&)>& owned_elsewhere);
 
 std::string shape_string(const std::vector<int64_t>& shape);

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "test_util.h"
@@ -19,7 +18,8 @@ using testing::TempDir;
 TEST(CliVlm, MakeRandomThenCheckTruncated) {
   TempDir dir;
   std::string out = dir.file("tiny");
-  auto r = run(sensvla_binary() + " vlm make-random --preset qwen3vl-tiny --out " + out + " --shards 2 --seed 3 --json");
+  auto r =
+      run(sensvla_binary() + " vlm make-random --preset qwen3vl-tiny --out " + out + " --shards 2 --seed 3 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["text_layers"], 4);

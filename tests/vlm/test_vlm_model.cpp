@@ -177,9 +177,8 @@ TEST(VlmLoading, WrongShapeIsAnError) {
 TEST(VlmLoading, WrongDtypeIsAnError) {
   TempDir tmp;
   write_tiny(tmp.path());
-  edit_checkpoint(tmp.path(), [](auto& t) {
-    t["model.language_model.norm.weight"] = torch::ones({64}, torch::kInt32);
-  });
+  edit_checkpoint(tmp.path(),
+                  [](auto& t) { t["model.language_model.norm.weight"] = torch::ones({64}, torch::kInt32); });
   auto msg = error_of([&] { load_qwen3vl(tmp.path(), tiny_options()); });
   EXPECT_NE(msg.find("'model.language_model.norm.weight': expected dtype BF16, F16 or F32, found I32"),
             std::string::npos)
@@ -244,7 +243,7 @@ TEST(VlmLora, ZeroInitIsNoOpAndOnlyAdaptersAndStateMlpTrain) {
   auto spec = lora_spec_from_config(vc, 3);
   EXPECT_EQ(spec.layers, (std::vector<int64_t>{1, 2}));
   EXPECT_EQ(apply_lora(*m, spec), 14);  // 7 projections in each of 2 blocks
-  m->train();  // LoRA dropout active; B = 0 keeps it a no-op
+  m->train();                           // LoRA dropout active; B = 0 keeps it a no-op
   auto after = m->forward(in).hidden;
   EXPECT_TRUE(torch::allclose(after, before, 0, 0));
 
@@ -305,11 +304,13 @@ TEST(VlmLora, MergeUnmergeAndAdapterFilesRoundTrip) {
                       "base_model.model.model.language_model.layers.2.self_attn.q_proj.lora_A.weight"),
             names.end());
   EXPECT_NE(std::find(names.begin(), names.end(), "base_model.model.state_mlp.fc1.weight"), names.end());
-  auto fresh = load_qwen3vl(tmp.path(), [] {
-                 auto o = tiny_options(3);
-                 o.seed = 77;  // a different state MLP, overwritten by the adapter file
-                 return o;
-               }()).model;
+  auto fresh = load_qwen3vl(tmp.path(),
+                            [] {
+                              auto o = tiny_options(3);
+                              o.seed = 77;  // a different state MLP, overwritten by the adapter file
+                              return o;
+                            }())
+                   .model;
   fresh->eval();
   auto spec2 = load_adapter(*fresh, adapter.path(), {"state_mlp"});
   EXPECT_EQ(spec2.layers, spec.layers);

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -101,11 +100,11 @@ TEST(PositionIds, OneViewHandComputed) {
   const int64_t vs = 151652, ve = 151653, pad = 151655;
   std::vector<int64_t> ids = {10, 11, vs, pad, pad, pad, pad, pad, pad, ve, 12, 13};
   auto r = rope_index(ids, {{1, 4, 6}}, 2, pad);
-  std::vector<std::vector<int64_t>> expected = {{0, 1, 2, 3, 3, 3, 3, 3, 3, 6, 7, 8},
-                                                {0, 1, 2, 3, 3, 3, 4, 4, 4, 6, 7, 8},
-                                                {0, 1, 2, 3, 4, 5, 3, 4, 5, 6, 7, 8}};
+  std::vector<std::vector<int64_t>> expected = {
+      {0, 1, 2, 3, 3, 3, 3, 3, 3, 6, 7, 8}, {0, 1, 2, 3, 3, 3, 4, 4, 4, 6, 7, 8}, {0, 1, 2, 3, 4, 5, 3, 4, 5, 6, 7, 8}};
   for (int a = 0; a < 3; ++a)
-    for (size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(r.position_ids[a][i].item<int64_t>(), expected[a][i]) << a << "," << i;
+    for (size_t i = 0; i < ids.size(); ++i)
+      EXPECT_EQ(r.position_ids[a][i].item<int64_t>(), expected[a][i]) << a << "," << i;
   EXPECT_EQ(r.next, 9);
 }
 
@@ -114,11 +113,11 @@ TEST(PositionIds, TwoViewsHandComputed) {
   const int64_t vs = 151652, ve = 151653, pad = 151655;
   std::vector<int64_t> ids = {vs, pad, pad, pad, pad, ve, vs, pad, pad, pad, ve, 20};
   auto r = rope_index(ids, {{1, 4, 4}, {1, 2, 6}}, 2, pad);
-  std::vector<std::vector<int64_t>> expected = {{0, 1, 1, 1, 1, 3, 4, 5, 5, 5, 8, 9},
-                                                {0, 1, 1, 2, 2, 3, 4, 5, 5, 5, 8, 9},
-                                                {0, 1, 2, 1, 2, 3, 4, 5, 6, 7, 8, 9}};
+  std::vector<std::vector<int64_t>> expected = {
+      {0, 1, 1, 1, 1, 3, 4, 5, 5, 5, 8, 9}, {0, 1, 1, 2, 2, 3, 4, 5, 5, 5, 8, 9}, {0, 1, 2, 1, 2, 3, 4, 5, 6, 7, 8, 9}};
   for (int a = 0; a < 3; ++a)
-    for (size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(r.position_ids[a][i].item<int64_t>(), expected[a][i]) << a << "," << i;
+    for (size_t i = 0; i < ids.size(); ++i)
+      EXPECT_EQ(r.position_ids[a][i].item<int64_t>(), expected[a][i]) << a << "," << i;
   EXPECT_EQ(r.next, 10);
   // The prompt builder lays out exactly this many image tokens.
   auto prompt = build_prompt_ids({20}, {{1, 4, 4}, {1, 2, 6}}, 2);
@@ -140,7 +139,9 @@ TEST(PositionIds, TextOnlyReducesTo1DRope) {
 
 TEST(PositionIds, MismatchedImageRunIsAnError) {
   const int64_t pad = 151655;
-  EXPECT_NE(error_of([&] { rope_index({1, pad, pad, pad, 2}, {{1, 4, 4}}, 2, pad); }).find("<|image_pad|>"),
+  EXPECT_NE(error_of([&] {
+              rope_index({1, pad, pad, pad, 2}, {{1, 4, 4}}, 2, pad);
+            }).find("<|image_pad|>"),
             std::string::npos);
   EXPECT_NE(error_of([&] { rope_index({1, 2}, {{1, 4, 4}}, 2, pad); }).find("1 image(s)"), std::string::npos);
 }
@@ -258,6 +259,46 @@ TEST(Attention, FusedMatchesPlain) {
                                            v[1].slice(1, 0, 6).unsqueeze(0), std::nullopt, true, scale);
   EXPECT_TRUE(torch::allclose(fused[1].slice(1, 0, 6), short_run[0], 1e-5, 1e-5));
   EXPECT_FALSE(torch::isnan(fused).any().item<bool>());
+}
+
+TEST(Attention, GqaQkNormMropeMatchesPerHeadReference) {
+  torch::manual_seed(5);
+  auto tc = tiny_qwen3vl_config().text;  // 4 query heads, 2 KV heads, Dh 32, D 64
+  TextAttention attn(tc, torch::TensorOptions().dtype(torch::kFloat32));
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : attn->parameters()) p.normal_(0, 0.2);
+  }
+  const int64_t t = 6, dh = tc.head_dim, g = tc.num_attention_heads / tc.num_key_value_heads;
+  auto x = torch::randn({1, t, tc.hidden_size});
+  auto pos = torch::tensor({0, 1, 2, 2, 2, 5, 0, 1, 2, 3, 3, 5, 0, 1, 2, 3, 4, 5}, torch::kInt64).view({3, 1, t});
+  auto [cos, sin] =
+      mrope_cos_sin(pos, rope_inv_freq(dh, tc.rope_theta, torch::kCPU), mrope_slot_axes(dh / 2, tc.mrope_section));
+  torch::NoGradGuard no_grad;
+  auto got = attn->forward(x, cos, sin, torch::Tensor());
+
+  // Reference: one query head at a time, its KV head h / g, explicit norm,
+  // rotation and causal softmax.
+  auto rms = [&](const torch::Tensor& v, const torch::Tensor& w) {
+    return v / torch::sqrt(v.pow(2).mean(-1, true) + tc.rms_norm_eps) * w;
+  };
+  auto rope = [&](const torch::Tensor& v) { return v * cos[0] + rotate_half(v) * sin[0]; };
+  auto wq = attn->q_proj->weight, wk = attn->k_proj->weight, wv = attn->v_proj->weight;
+  std::vector<torch::Tensor> heads;
+  for (int64_t h = 0; h < tc.num_attention_heads; ++h) {
+    int64_t kv = h / g;
+    auto q = rope(rms(torch::matmul(x[0], wq.slice(0, h * dh, (h + 1) * dh).t()), attn->q_norm->weight));
+    auto k = rope(rms(torch::matmul(x[0], wk.slice(0, kv * dh, (kv + 1) * dh).t()), attn->k_norm->weight));
+    auto v = torch::matmul(x[0], wv.slice(0, kv * dh, (kv + 1) * dh).t());
+    auto out = torch::zeros({t, dh});
+    for (int64_t i = 0; i < t; ++i) {
+      auto scores = torch::matmul(k.slice(0, 0, i + 1), q[i]) / std::sqrt(static_cast<double>(dh));
+      out[i] = torch::matmul(torch::softmax(scores, 0), v.slice(0, 0, i + 1));
+    }
+    heads.push_back(out);
+  }
+  auto expected = torch::matmul(torch::cat(heads, 1), attn->o_proj->weight.t());
+  EXPECT_TRUE(torch::allclose(got[0], expected, 1e-4, 1e-5));
 }
 
 }  // namespace

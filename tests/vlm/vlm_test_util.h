@@ -32,7 +32,8 @@ inline BackboneInput sample_input(const Qwen3VLConfig& c, const std::vector<std:
   for (size_t i = 0; i < views.size(); ++i) rgb.push_back(random_rgb(views[i].first, views[i].second, seed + i));
   auto pre = preprocess_views(rgb, c.image);
   std::vector<int64_t> text;
-  for (int64_t i = 0; i < text_tokens; ++i) text.push_back(1000 + static_cast<int64_t>((seed * 7919 + i * 104729) % 50000));
+  for (int64_t i = 0; i < text_tokens; ++i)
+    text.push_back(1000 + static_cast<int64_t>((seed * 7919 + i * 104729) % 50000));
   BackboneInput in;
   in.ids = {build_prompt_ids(text, pre.grids, c.vision.spatial_merge_size)};
   in.pixel_values = pre.pixel_values;
