@@ -17,6 +17,7 @@ target_link_libraries(fuzz_safetensors_header PRIVATE nlohmann_json::nlohmann_js
 find_package(zstd REQUIRED)
 find_package(fastcdr REQUIRED)
 find_library(SENSVLA_FUZZ_LZ4 NAMES lz4 REQUIRED)
+find_package(ZLIB REQUIRED)
 set(SENSVLA_IO_FUZZ_SOURCES
   ${SRC}/io/cdr.cpp ${SRC}/io/compression.cpp ${SRC}/io/crc32.cpp ${SRC}/io/mcap_reader.cpp
   ${SRC}/io/mcap_records.cpp ${SRC}/io/mcap_writer.cpp ${SRC}/io/msg_definitions.cpp
@@ -26,7 +27,8 @@ set(SENSVLA_IO_FUZZ_SOURCES
 add_library(sensvla_io_fuzz OBJECT ${SENSVLA_IO_FUZZ_SOURCES})
 target_include_directories(sensvla_io_fuzz PUBLIC ${SRC})
 target_compile_definitions(sensvla_io_fuzz PUBLIC SENSVLA_VERSION="fuzz")
-target_link_libraries(sensvla_io_fuzz PUBLIC nlohmann_json::nlohmann_json zstd::libzstd_shared fastcdr ${SENSVLA_FUZZ_LZ4})
+target_link_libraries(sensvla_io_fuzz PUBLIC nlohmann_json::nlohmann_json zstd::libzstd_shared fastcdr ZLIB::ZLIB
+                      ${SENSVLA_FUZZ_LZ4})
 foreach(target fuzz_mcap_records fuzz_cdr)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE sensvla_io_fuzz)

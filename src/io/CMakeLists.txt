@@ -1,9 +1,10 @@
 # sensvla_io: MCAP recordings of ROS 2 CDR messages (SPEC §2). Torch-free
-# sources; needs zstd, lz4 and Fast-CDR, which the GPU machine's model-only
+# sources; needs zstd, lz4, zlib (CRC-32) and Fast-CDR, which the GPU machine's model-only
 # build does not carry, hence the guard.
 if(NOT SENSVLA_MODEL_ONLY)
   find_package(zstd REQUIRED)
   find_package(fastcdr REQUIRED)
+  find_package(ZLIB REQUIRED)  # crc32 only
   find_package(PkgConfig QUIET)
   if(PkgConfig_FOUND)
     pkg_check_modules(SENSVLA_LZ4 QUIET IMPORTED_TARGET liblz4)
@@ -21,7 +22,7 @@ if(NOT SENSVLA_MODEL_ONLY)
       ros_messages.cpp
       pointcloud.cpp
       sources.cpp
-    DEPS sensvla_core zstd::libzstd_shared fastcdr)
+    DEPS sensvla_core zstd::libzstd_shared fastcdr ZLIB::ZLIB)
   if(TARGET PkgConfig::SENSVLA_LZ4)
     target_link_libraries(sensvla_io PUBLIC PkgConfig::SENSVLA_LZ4)
   else()

@@ -6,6 +6,7 @@
 #include <lz4frame.h>
 #include <zstd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 
@@ -34,7 +35,7 @@ struct Lz4DContext {
   ~Lz4DContext() { LZ4F_freeDecompressionContext(ctx); }
 };
 
-bool lz4_decompress(const uint8_t* data, size_t size, std::vector<uint8_t>* out, std::string* error) {
+bool lz4_decompress(const uint8_t* data, size_t size, ByteBuffer* out, std::string* error) {
   thread_local Lz4DContext d;
   LZ4F_resetDecompressionContext(d.ctx);
   size_t in_at = 0, out_at = 0;
@@ -66,6 +67,19 @@ bool lz4_decompress(const uint8_t* data, size_t size, std::vector<uint8_t>* out,
 
 }  // namespace
 
+void ByteBuffer::resize(size_t n) {
+  if (n > capacity_) {
+    // Grow by at least half again, so a run of slightly larger chunks does
+    // not reallocate every time.
+    size_t capacity = std::max(n, capacity_ + capacity_ / 2);
+    std::unique_ptr<uint8_t[]> bigger(new uint8_t[capacity]);
+    if (size_ > 0) std::memcpy(bigger.get(), data_.get(), size_);
+    data_ = std::move(bigger);
+    capacity_ = capacity;
+  }
+  size_ = n;
+}
+
 const char* compression_name(Compression c) {
   switch (c) {
     case Compression::Zstd: return "zstd";
@@ -82,10 +96,10 @@ Compression parse_compression(const std::string& name) {
   throw_bad_input("unknown MCAP compression '" + name + "': expected zstd, lz4 or none");
 }
 
-void compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>* out, int level) {
-  out->clear();
+void compress(Compression c, const uint8_t* data, size_t size, ByteBuffer* out, int level) {
   if (c == Compression::None) {
-    out->assign(data, data + size);
+    out->resize(size);
+    if (size > 0) std::memcpy(out->data(), data, size);
   } else if (c == Compression::Zstd) {
     out->resize(ZSTD_compressBound(size));
     size_t n = ZSTD_compressCCtx(zstd_contexts().c, out->data(), out->size(), data, size, level);
@@ -103,7 +117,7 @@ void compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8
 }
 
 bool decompress(const std::string& compression, const uint8_t* data, size_t size, uint64_t uncompressed_size,
-                std::vector<uint8_t>* out, std::string* error) {
+                ByteBuffer* out, std::string* error) {
   // A corrupt size field must not make us allocate terabytes: neither codec
   // expands data by more than ~255x (lz4) or a bit more for zstd's RLE
   // blocks, so a claim beyond 1024x the input (plus slack) is impossible.
@@ -118,7 +132,8 @@ bool decompress(const std::string& compression, const uint8_t* data, size_t size
                std::to_string(uncompressed_size);
       return false;
     }
-    out->assign(data, data + size);
+    out->resize(size);
+    if (size > 0) std::memcpy(out->data(), data, size);
     return true;
   }
   out->resize(uncompressed_size);

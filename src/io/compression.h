@@ -7,25 +7,43 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <memory>
 #include <vector>
 
 namespace sensvla::io {
 
 enum class Compression { None, Zstd, Lz4 };
 
+// A growable byte buffer that does not zero what it allocates: chunk
+// buffers are overwritten by the codec at once, and zero-filling 4 MiB per
+// chunk (what std::vector::resize does) cost more than the decompression.
+class ByteBuffer {
+ public:
+  uint8_t* data() { return data_.get(); }
+  const uint8_t* data() const { return data_.get(); }
+  size_t size() const { return size_; }
+  // Sets the size to n, keeping the first min(n, size()) bytes; new bytes
+  // are uninitialised.
+  void resize(size_t n);
+
+ private:
+  std::unique_ptr<uint8_t[]> data_;
+  size_t size_ = 0, capacity_ = 0;
+};
+
 // The MCAP name of a compression ("", "zstd", "lz4").
 const char* compression_name(Compression c);
 // Parses an MCAP name or a CLI spelling ("none" is accepted for ""); throws BadInput.
 Compression parse_compression(const std::string& name);
 
-// Appends the compressed form of [data, data + size) to *out (cleared first).
+// Replaces *out with the compressed form of [data, data + size).
 // level: zstd level (ignored for lz4 and none).
-void compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>* out, int level = 1);
+void compress(Compression c, const uint8_t* data, size_t size, ByteBuffer* out, int level = 1);
 
 // Decompresses into *out, which is resized to exactly `uncompressed_size`.
 // Returns false with *error set when the data is corrupt, the compression is
 // unknown or the result has another size; never throws on bad data.
 bool decompress(const std::string& compression, const uint8_t* data, size_t size, uint64_t uncompressed_size,
-                std::vector<uint8_t>* out, std::string* error);
+                ByteBuffer* out, std::string* error);
 
 }  // namespace sensvla::io

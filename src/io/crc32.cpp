@@ -1,7 +1,8 @@
-// Slicing-by-8 CRC-32: eight 256-entry tables let the loop consume eight
-// bytes per step, about 2-3 GB/s on one core, so checksumming chunks costs a
-// small fraction of the write and read paths.
+// CRC-32: zlib for speed, and a slicing-by-8 reference (eight 256-entry
+// tables, eight bytes per step) that the tests compare it with.
 #include "io/crc32.h"
+
+#include <zlib.h>
 
 #include <array>
 #include <cstring>
@@ -32,6 +33,10 @@ const Tables& tables() {
 }  // namespace
 
 uint32_t crc32_update(uint32_t crc, const void* data, size_t size) {
+  return static_cast<uint32_t>(crc32_z(crc, static_cast<const Bytef*>(data), size));
+}
+
+uint32_t crc32_reference(uint32_t crc, const void* data, size_t size) {
   const Tables& t = tables();
   const auto* p = static_cast<const uint8_t*>(data);
   uint32_t c = ~crc;

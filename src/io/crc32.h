@@ -1,6 +1,10 @@
 // CRC-32 as MCAP uses it (the zlib/PNG polynomial 0xEDB88320, reflected,
 // initial value and final xor 0xFFFFFFFF). Incremental, so the writer can
 // checksum the data section as it streams out.
+//
+// crc32_update() runs on zlib's crc32_z (braided, several bytes per cycle:
+// 3-4x our table loop, which made CRCs a third of a chunk read);
+// crc32_reference() is a plain slicing-by-8 loop kept to test it against.
 #pragma once
 
 #include <cstddef>
@@ -11,5 +15,6 @@ namespace sensvla::io {
 // Continues a CRC: crc32_update(crc32_update(0, a), b) == crc32(a + b).
 uint32_t crc32_update(uint32_t crc, const void* data, size_t size);
 inline uint32_t crc32(const void* data, size_t size) { return crc32_update(0, data, size); }
+uint32_t crc32_reference(uint32_t crc, const void* data, size_t size);
 
 }  // namespace sensvla::io

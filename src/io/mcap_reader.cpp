@@ -271,7 +271,7 @@ void McapReader::scan_chunk_tail(uint64_t offset, const uint8_t* content, size_t
   }
 }
 
-McapReader::LoadedChunk McapReader::load_chunk(size_t index, std::vector<uint8_t>* buffer) const {
+McapReader::LoadedChunk McapReader::load_chunk(size_t index, ByteBuffer* buffer) const {
   LoadedChunk out;
   auto fail = [&out](std::string why) {
     out.problem = std::move(why);
@@ -284,6 +284,7 @@ McapReader::LoadedChunk McapReader::load_chunk(size_t index, std::vector<uint8_t
     return fail("chunk index points at a record that is not a Chunk");
   }
   const uint64_t length = load_u64(data_ + at + 1);
+  if (!partial && length <= size_ - at - kRecordPrefix) source_->prefetch(at, kRecordPrefix + length);
   if (!partial && (length != ci.chunk_length - kRecordPrefix || length > size_ - at - kRecordPrefix)) {
     return fail("Chunk record length " + std::to_string(length) + " disagrees with its index (" +
                    std::to_string(ci.chunk_length - kRecordPrefix) + ") or the file size");
@@ -449,7 +450,9 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
   for (size_t i = 0; i < units.size();) {
     size_t j = i + 1;
     uint64_t group_end = units[i].end_time;
-    while (by_time && j < units.size() && units[j].start_time <= group_end) {
+    // Strictly less: chunks that only touch (a tick split across the chunk
+    // boundary) stay apart and keep file order for the shared timestamp.
+    while (by_time && j < units.size() && units[j].start_time < group_end) {
       group_end = std::max(group_end, units[j].end_time);
       ++j;
     }

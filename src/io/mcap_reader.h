@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "io/compression.h"
 #include "io/mcap_records.h"
 #include "io/sources.h"
 
@@ -106,7 +107,7 @@ class McapReader {
   };
   // Decompresses (or views) the records of chunks_[index]. Touches no
   // reader state, so it may run on the prefetch thread.
-  LoadedChunk load_chunk(size_t index, std::vector<uint8_t>* buffer) const;
+  LoadedChunk load_chunk(size_t index, ByteBuffer* buffer) const;
   void collect_chunk(size_t index, const uint8_t* records, size_t size, const ReadOptions& options,
                      const std::vector<char>& wanted, bool use_indexes, std::vector<Entry>* out);
   bool wanted_channel(uint16_t id, const ReadOptions& options, std::vector<char>* wanted);
@@ -129,7 +130,7 @@ class McapReader {
   std::vector<Problem> problems_;
   // Two sets of decompression buffers (current group, prefetched group),
   // reused across reads.
-  std::vector<std::vector<uint8_t>> buffers_[2];
+  std::vector<ByteBuffer> buffers_[2];
 };
 
 }  // namespace sensvla::io

@@ -93,7 +93,8 @@ class McapWriter {
   std::vector<MessageIndex> chunk_index_by_channel_;
   std::vector<uint16_t> chunk_channels_;  // ids with entries, in first-seen order
   uint64_t chunk_start_time_ = 0, chunk_end_time_ = 0;
-  std::vector<uint8_t> scratch_, compressed_;
+  std::vector<uint8_t> scratch_;
+  ByteBuffer compressed_;
 };
 
 }  // namespace sensvla::io

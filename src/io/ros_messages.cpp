@@ -377,10 +377,14 @@ std::vector<uint8_t> encode_with_retry(const T& message, bool big_endian) {
     return encode_with_retry(message, big_endian);                              \
   }                                                                             \
   template <>                                                                   \
-  Type decode<Type>(const uint8_t* data, size_t size) {                         \
+  void decode_into<Type>(const uint8_t* data, size_t size, Type* message) {     \
     CdrReader r(data, size, name);                                              \
+    get(r, *message);                                                           \
+  }                                                                             \
+  template <>                                                                   \
+  Type decode<Type>(const uint8_t* data, size_t size) {                         \
     Type message;                                                               \
-    get(r, message);                                                            \
+    decode_into(data, size, &message);                                          \
     return message;                                                             \
   }                                                                             \
   template <>                                                                   \

@@ -150,6 +150,11 @@ std::vector<uint8_t> encode(const T& message, bool big_endian = false);
 // Throws BadInput naming the type, field and offset on malformed data.
 template <class T>
 T decode(const uint8_t* data, size_t size);
+// Decodes into an existing message, reusing the storage of its sequences:
+// a decode loop then allocates (and faults in) a 1 MB cloud buffer once,
+// not once per message. On error *message is left partly overwritten.
+template <class T>
+void decode_into(const uint8_t* data, size_t size, T* message);
 
 template <class T>
 nlohmann::json to_json(const T& message);

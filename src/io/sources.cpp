@@ -1,6 +1,7 @@
 // File and memory implementations of ByteSource and Sink.
 #include "io/sources.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "core/atomic_file.h"
@@ -15,6 +16,9 @@ class MappedSource : public ByteSource {
   const uint8_t* data() const override { return file_->data(); }
   size_t size() const override { return file_->size(); }
   const std::string& name() const override { return file_->path(); }
+  void prefetch(size_t offset, size_t length) const override {
+    if (offset < file_->size()) file_->populate(offset, std::min(length, file_->size() - offset));
+  }
 
  private:
   std::shared_ptr<MappedFile> file_;

@@ -26,6 +26,14 @@ class ByteSource {
   virtual size_t size() const = 0;
   // A name for error messages (a path, or "<memory>").
   virtual const std::string& name() const = 0;
+  // Hint that [offset, offset + length) is about to be read. A mapped file
+  // faults the range in with one call (MADV_POPULATE_READ) instead of one
+  // page fault per 4 KiB page, which on a virtual machine cost a third of a
+  // full read; the reader calls it from its prefetch thread.
+  virtual void prefetch(size_t offset, size_t length) const {
+    (void)offset;
+    (void)length;
+  }
 };
 
 // Maps a file (MappedFile); throws BadInput naming the path.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <random>
 #include <set>
 
 #include "core/error.h"
@@ -49,6 +50,17 @@ TEST(Crc32, MatchesTheStandardCheckValue) {
   EXPECT_EQ(crc32_update(crc32("1234", 4), "56789", 5), 0xCBF43926u);
   std::string big(1000, 'x');
   EXPECT_EQ(crc32_update(crc32(big.data(), 333), big.data() + 333, 667), crc32(big.data(), big.size()));
+  // zlib's fast path against the plain slicing-by-8 reference, every length
+  // and alignment up to 300 bytes of random data.
+  std::mt19937 rng(1);
+  std::string bytes(300, '\0');
+  for (auto& c : bytes) c = static_cast<char>(rng());
+  for (size_t start = 0; start < 16; ++start) {
+    for (size_t n = 0; start + n <= bytes.size(); ++n) {
+      ASSERT_EQ(crc32_update(7, bytes.data() + start, n), crc32_reference(7, bytes.data() + start, n)) << start << " " << n;
+    }
+  }
+  EXPECT_EQ(crc32_reference(0, "123456789", 9), 0xCBF43926u);
 }
 
 struct Variant {
