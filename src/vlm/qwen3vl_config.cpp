@@ -170,7 +170,7 @@ void Qwen3VLConfig::validate(const std::string& source) const {
   check(text.mrope_section.size() == 3 && 3 * std::max(text.mrope_section[1], text.mrope_section[2]) <= slots,
         tc + "rope mrope_section", "interleaved sections need 3 * max(h, w) <= head_dim / 2");
   check(text.mrope_interleaved, tc + "rope mrope_interleaved", "only the interleaved layout (true) is implemented");
-  check(!text.attention_bias, tc + "attention_bias", "Qwen3 attention has no bias; true is not implemented");
+  check(!text.attention_bias, tc + "attention_bias", "Qwen3 attention has no bias; true is not supported");
   check(text.hidden_act == "silu", tc + "hidden_act", "expected \"silu\", found \"" + text.hidden_act + "\"");
   check(text.rope_theta > 0, tc + "rope_theta", "expected > 0");
 
