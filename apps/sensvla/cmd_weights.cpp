@@ -46,8 +46,11 @@ void inspect(const InspectArgs& args) {
 
   uint64_t parameters = 0, total_bytes = 0;
   std::map<std::string, uint64_t> bytes_by_dtype;
+  nlohmann::json metadata = nlohmann::json::object();
   for (const auto& name : names) {
-    const TensorInfo& info = ckpt.info(name);  // opens and validates every shard
+    auto file = ckpt.file_of(name);  // opens and validates every shard once
+    for (const auto& [k, v] : file->metadata()) metadata[k] = v;
+    const TensorInfo& info = *file->header().find(name);
     parameters += info.numel();
     total_bytes += info.nbytes();
     bytes_by_dtype[dtype_name(info.dtype)] += info.nbytes();
@@ -68,12 +71,6 @@ void inspect(const InspectArgs& args) {
       entries.push_back(std::move(entry));
     }
     progress.finish();
-  }
-
-  nlohmann::json metadata = nlohmann::json::object();
-  for (const auto& path : ckpt.files()) {
-    auto file = SafetensorsFile::open(path);  // held: metadata() refers into it
-    for (const auto& [k, v] : file->metadata()) metadata[k] = v;
   }
 
   if (args.json) {
