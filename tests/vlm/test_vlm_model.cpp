@@ -17,18 +17,11 @@
 namespace sensvla::vlm {
 namespace {
 
+using sensvla::testing::error_of;
 using sensvla::testing::TempDir;
 using testing::sample_input;
 using testing::write_tiny;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 Qwen3VLOptions tiny_options(int64_t n_layers = 0) {
   Qwen3VLOptions o;

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "test_util.h"
 #include "core/torch_compat.h"
 #include "vlm/decoder.h"
 #include "vlm/image_preprocess.h"
@@ -18,14 +19,7 @@
 namespace sensvla::vlm {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using sensvla::testing::error_of;
 
 TEST(VlmConfig, RoundTripsAndAcceptsBothRopeSpellings) {
   auto tiny = tiny_qwen3vl_config();
