@@ -24,10 +24,18 @@ struct CommandEntry {
 };
 
 std::vector<CommandEntry>& command_registry();
+// `sensvla bench <name>` subcommands; setup receives the `bench` App.
+std::vector<CommandEntry>& bench_registry();
 
 struct RegisterCommand {
   RegisterCommand(std::string name, CommandSetup setup) {
     command_registry().push_back({std::move(name), std::move(setup)});
+  }
+};
+
+struct RegisterBench {
+  RegisterBench(std::string name, CommandSetup setup) {
+    bench_registry().push_back({std::move(name), std::move(setup)});
   }
 };
 
@@ -37,3 +45,6 @@ struct RegisterCommand {
 #define SENSVLA_CONCAT(a, b) SENSVLA_CONCAT_INNER(a, b)
 #define SENSVLA_COMMAND(name, setup) \
   static ::sensvla::cli::RegisterCommand SENSVLA_CONCAT(sensvla_command_, __LINE__)(name, setup)
+// Registers `sensvla bench <name>`; `setup` adds its subcommand to the bench App.
+#define SENSVLA_BENCH_COMMAND(name, setup) \
+  static ::sensvla::cli::RegisterBench SENSVLA_CONCAT(sensvla_bench_, __LINE__)(name, setup)
