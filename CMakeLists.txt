@@ -20,6 +20,8 @@ option(SENSVLA_BUILD_TESTS "Build tests" ON)
 option(SENSVLA_BUILD_BENCH "Build benchmarks" ON)
 option(SENSVLA_BUILD_FUZZ "Build libFuzzer targets with clang (sub-build)" ON)
 # The GPU machine carries LibTorch but none of the Debian I/O libraries; the
+# tokenizer (text) comes along for the Policy API, its pcre2/utf8proc unpacked
+# by scripts/device/fetch-deps.sh;
 # model targets (core, vlm, lidar, policy, bench) must build without them.
 option(SENSVLA_MODEL_ONLY "Build only the model targets (no I/O libraries)" OFF)
 
@@ -51,7 +53,7 @@ sensvla_warnings(sensvla_pch)
 # Components in dependency order. A model-only build keeps the targets that
 # need nothing beyond LibTorch and header-only libraries.
 if(SENSVLA_MODEL_ONLY)
-  set(SENSVLA_COMPONENTS core vlm lidar policy)
+  set(SENSVLA_COMPONENTS core text vlm lidar policy)
 else()
   set(SENSVLA_COMPONENTS core text io sim data vlm lidar policy train eval runtime)
 endif()

@@ -6,7 +6,9 @@
 #   scripts/device/fetch-deps.sh   -> build-device/root/usr/{include,lib}
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PACKAGES=(nlohmann-json3-dev libtomlplusplus-dev libtomlplusplus3 libgtest-dev ninja-build)
+# pcre2 and utf8proc: the tokenizer, which the Policy API needs for its prompt.
+PACKAGES=(nlohmann-json3-dev libtomlplusplus-dev libtomlplusplus3 libgtest-dev ninja-build
+          libpcre2-dev libpcre2-8-0 libutf8proc-dev libutf8proc2)
 out=build-device
 rm -rf "$out" && mkdir -p "$out/debs" "$out/root"
 (cd "$out/debs" && apt-get download "${PACKAGES[@]}" >/dev/null)
