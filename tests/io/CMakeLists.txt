@@ -3,6 +3,7 @@
 # and skip themselves when node or third_party/npm/node_modules is missing.
 if(NOT SENSVLA_MODEL_ONLY)
   sensvla_test(test_io SOURCES test_cdr.cpp test_pointcloud.cpp test_mcap.cpp test_mcap_damage.cpp
+    test_image_codec.cpp
     DEPS sensvla_io LABELS unit)
   sensvla_test(test_io_cli SOURCES test_inspect_cli.cpp DEPS sensvla_io LABELS unit)
   sensvla_test(test_io_interop SOURCES test_interop.cpp DEPS sensvla_io LABELS interop)
