@@ -6,6 +6,7 @@ sensvla_library(sensvla_core TORCH
     error.cpp
     log.cpp
     mapped_file.cpp
+    norm_stats.cpp
     progress.cpp
     safetensors.cpp
     safetensors_header.cpp
