@@ -36,6 +36,10 @@ uint32_t crc32_update(uint32_t crc, const void* data, size_t size) {
   return static_cast<uint32_t>(crc32_z(crc, static_cast<const Bytef*>(data), size));
 }
 
+uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b) {
+  return static_cast<uint32_t>(crc32_combine64(crc_a, crc_b, static_cast<z_off64_t>(size_b)));
+}
+
 uint32_t crc32_reference(uint32_t crc, const void* data, size_t size) {
   const Tables& t = tables();
   const auto* p = static_cast<const uint8_t*>(data);

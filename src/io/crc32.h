@@ -16,5 +16,8 @@ namespace sensvla::io {
 uint32_t crc32_update(uint32_t crc, const void* data, size_t size);
 inline uint32_t crc32(const void* data, size_t size) { return crc32_update(0, data, size); }
 uint32_t crc32_reference(uint32_t crc, const void* data, size_t size);
+// CRC of a + b from crc(a), crc(b) and b's length, in O(log size_b): the
+// writer already has a stored chunk's CRC and need not checksum it twice.
+uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b);
 
 }  // namespace sensvla::io

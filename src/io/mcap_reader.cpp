@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <deque>
 #include <future>
 
 #include "core/error.h"
@@ -460,11 +461,11 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
     i = j;
   }
   // Loads every chunk of group g into buffer set `set`.
-  auto prepare = [this, &units, &groups](size_t g, int set) {
+  auto prepare = [this, &units, &groups](size_t g, size_t set) {
     const auto [i, j] = groups[g];
     std::vector<LoadedChunk> loads(j - i);
     for (size_t k = i; k < j; ++k) {
-      if (units[k].chunk >= 0) loads[k - i] = load_chunk(static_cast<size_t>(units[k].chunk), &buffers_[set][k - i]);
+      if (units[k].chunk >= 0) loads[k - i] = load_chunk(static_cast<size_t>(units[k].chunk), &buffer_sets_[set][k - i]);
     }
     return loads;
   };
@@ -475,10 +476,15 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
     }
     return n;
   };
+  // Group g uses set g % sets: with `depth` groups in flight and one being
+  // consumed, a set is reused only after its group's callbacks have run.
+  const size_t depth = options.prefetch ? static_cast<size_t>(std::max(1, options.prefetch_depth)) : 1;
+  const size_t sets = depth + 1;
+  if (buffer_sets_.size() < sets) buffer_sets_.resize(sets);
   auto launch = [&](size_t g) {
-    const int set = static_cast<int>(g % 2);
+    const size_t set = g % sets;
     const size_t n = groups[g].second - groups[g].first;
-    if (buffers_[set].size() < n) buffers_[set].resize(n);
+    if (buffer_sets_[set].size() < n) buffer_sets_[set].resize(n);
     const bool async = options.prefetch && group_bytes(g) >= (1u << 20);
     return std::async(async ? std::launch::async : std::launch::deferred, prepare, g, set);
   };
@@ -486,11 +492,14 @@ size_t McapReader::read_messages(const ReadOptions& options, const std::function
   std::vector<Entry> entries;
   std::vector<char> reported_channel(65536, 0);
   size_t count = 0;
-  std::future<std::vector<LoadedChunk>> next;
-  if (!groups.empty()) next = launch(0);
+  // Futures of groups g .. g + depth - 1; destroying one waits for its
+  // thread, so an exception from the callback cannot leave a load running.
+  std::deque<std::future<std::vector<LoadedChunk>>> in_flight;
+  for (size_t g = 0; g < std::min(depth, groups.size()); ++g) in_flight.push_back(launch(g));
   for (size_t g = 0; g < groups.size(); ++g) {
-    std::vector<LoadedChunk> loads = next.get();
-    if (g + 1 < groups.size()) next = launch(g + 1);  // overlaps with the callbacks below
+    std::vector<LoadedChunk> loads = in_flight.front().get();
+    in_flight.pop_front();
+    if (g + depth < groups.size()) in_flight.push_back(launch(g + depth));  // overlaps with the callbacks below
     const auto [i, j] = groups[g];
     entries.clear();
     for (size_t k = i; k < j; ++k) {

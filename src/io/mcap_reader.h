@@ -62,9 +62,12 @@ struct ReadOptions {
   // LogTime: ascending log_time (ties in file order), merging chunks whose
   // time ranges overlap. File: the order of the records on disk.
   enum class Order { LogTime, File } order = Order::LogTime;
-  // Decompress (and CRC-check) the next chunk group on a second thread while
+  // Decompress (and CRC-check) the next chunk groups on other threads while
   // the callback runs on this one; used only for groups of >= 1 MiB.
   bool prefetch = true;
+  // Groups in flight at once, each on its own thread: decompression, not the
+  // callback, is the cost of a topic read, so two keep both cores busy.
+  int prefetch_depth = 2;
 };
 
 class McapReader {
@@ -128,9 +131,9 @@ class McapReader {
   std::vector<uint64_t> loose_messages_;  // offsets of top-level Message records (scan)
   std::vector<uint64_t> metadata_offsets_, attachment_offsets_;
   std::vector<Problem> problems_;
-  // Two sets of decompression buffers (current group, prefetched group),
+  // Decompression buffer sets (the group being consumed + those in flight),
   // reused across reads.
-  std::vector<ByteBuffer> buffers_[2];
+  std::vector<std::vector<ByteBuffer>> buffer_sets_;
 };
 
 }  // namespace sensvla::io

@@ -36,6 +36,12 @@ void McapWriter::emit(const void* data, size_t size) {
   offset_ += size;
 }
 
+void McapWriter::emit_with_crc(const void* data, size_t size, uint32_t crc) {
+  sink_->write(data, size);
+  if (options_.crcs) data_crc_ = crc32_combine(data_crc_, crc, size);
+  offset_ += size;
+}
+
 void McapWriter::emit_buffer(std::vector<uint8_t>& buffer) {
   emit(buffer.data(), buffer.size());
   buffer.clear();
@@ -148,7 +154,12 @@ void McapWriter::flush_chunk() {
   uint64_t length = scratch_.size() - kRecordPrefix + records_size;
   std::memcpy(scratch_.data() + 1, &length, 8);
   emit_buffer(scratch_);
-  emit(records, records_size);
+  // A stored chunk's records are the chunk bytes: their CRC is known.
+  if (options_.compression == Compression::None && options_.crcs) {
+    emit_with_crc(records, records_size, crc);
+  } else {
+    emit(records, records_size);
+  }
   ci.chunk_length = offset_ - ci.chunk_start_offset;
 
   // One MessageIndex per channel, in channel id order, each sorted by time.

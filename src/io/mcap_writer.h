@@ -67,6 +67,8 @@ class McapWriter {
  private:
   void emit(const void* data, size_t size);
   void emit_buffer(std::vector<uint8_t>& buffer);  // emits and clears
+  // Emits bytes of the data section whose CRC-32 the caller already has.
+  void emit_with_crc(const void* data, size_t size, uint32_t crc);
   void flush_chunk();
   void write_summary();
   void check_channel(uint16_t channel_id) const;

@@ -61,6 +61,12 @@ TEST(Crc32, MatchesTheStandardCheckValue) {
     }
   }
   EXPECT_EQ(crc32_reference(0, "123456789", 9), 0xCBF43926u);
+  // Combining: crc(a + b) from crc(a), crc(b), |b|, including empty parts.
+  for (size_t cut : {size_t(0), size_t(1), size_t(150), size_t(299), size_t(300)}) {
+    uint32_t a = crc32_reference(0, bytes.data(), cut);
+    uint32_t b = crc32_reference(0, bytes.data() + cut, bytes.size() - cut);
+    EXPECT_EQ(crc32_combine(a, b, bytes.size() - cut), crc32_reference(0, bytes.data(), bytes.size())) << cut;
+  }
 }
 
 struct Variant {
@@ -155,6 +161,47 @@ TEST(McapReader, TimeRangeAndTopicFilterUseTheIndex) {
   for (size_t i = 0; i < msgs.size(); ++i) EXPECT_EQ(scanned[i].log_time, msgs[i].log_time);
   q.topics = {"/no/such/topic"};
   EXPECT_EQ(read_all(r, q).size(), 0u);
+}
+
+// Groups of >= 1 MiB decompress on prefetch threads; every depth (and no
+// prefetch) must give the same messages in the same order, for both
+// compressions, with a callback that keeps views from several groups alive
+// only as copies.
+TEST(McapReader, PrefetchDepthDoesNotChangeWhatIsRead) {
+  for (Compression c : {Compression::Zstd, Compression::Lz4, Compression::None}) {
+    std::string bytes;
+    WriterOptions o;
+    o.compression = c;
+    o.chunk_size = 1 << 20;
+    McapWriter w(std::make_unique<StringSink>(&bytes), o);
+    uint16_t ch = add_ros2_channel(w, "/task/prompt", "std_msgs/msg/String");
+    std::mt19937 rng(3);
+    for (uint64_t t = 0; t < 48; ++t) {
+      std::string payload(200'000, 'a');
+      for (size_t i = 0; i < payload.size(); i += 97) payload[i] = static_cast<char>('a' + rng() % 26);
+      auto m = encode(msg::String{payload + std::to_string(t)});
+      w.write_message(ch, t, t, m.data(), m.size());
+    }
+    w.close();
+    McapReader r(memory_source(bytes));
+    ASSERT_GE(r.chunk_indexes().size(), 8u);
+    ReadOptions off;
+    off.prefetch = false;
+    auto expected = read_all(r, off);
+    ASSERT_EQ(expected.size(), 48u);
+    for (int depth : {1, 2, 3, 8}) {
+      ReadOptions q;
+      q.prefetch_depth = depth;
+      for (int repeat = 0; repeat < 2; ++repeat) {  // buffer sets are reused across reads
+        auto got = read_all(r, q);
+        ASSERT_EQ(got.size(), expected.size()) << depth;
+        for (size_t i = 0; i < got.size(); ++i) {
+          ASSERT_EQ(got[i].log_time, expected[i].log_time);
+          ASSERT_EQ(got[i].data, expected[i].data) << "depth " << depth << " message " << i;
+        }
+      }
+    }
+  }
 }
 
 TEST(McapReader, OverlappingChunksAreMergedByLogTime) {
