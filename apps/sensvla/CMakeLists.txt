@@ -4,7 +4,7 @@ file(GLOB SENSVLA_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.c
 add_executable(sensvla main.cpp ${SENSVLA_COMMANDS})
 target_include_directories(sensvla PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Link every component library that exists.
-foreach(lib sensvla_core sensvla_text sensvla_io sensvla_sim sensvla_data sensvla_vlm sensvla_lidar
+foreach(lib sensvla_core sensvla_text sensvla_io sensvla_viz sensvla_sim sensvla_data sensvla_vlm sensvla_lidar
             sensvla_policy sensvla_train sensvla_eval sensvla_runtime)
   if(TARGET ${lib})
     target_link_libraries(sensvla PRIVATE ${lib})
