@@ -4,6 +4,7 @@ sensvla_library(sensvla_train TORCH
   SOURCES
     adamw.cpp
     checkpoint_dir.cpp
+    distributed.cpp
     ema.cpp
     lr_schedule.cpp
     metrics_log.cpp
