@@ -1,0 +1,83 @@
+// Evaluation metrics of SPEC §7 on predicted and ground-truth action chunks
+// in physical units. Torch-free, so the numbers can be recomputed from a
+// predictions.jsonl file alone.
+//
+// For a set of records (one per sample, ablation and sampling draw):
+//  - per-component RMSE over every step of every chunk (vx m/s, steer rad,
+//    dx m, dy m, arm_rate rad/s, bucket_rate rad/s), and "dx+dy" =
+//    sqrt(mean(e_dx^2 + e_dy^2)), the RMSE of the 2-D displacement error;
+//  - rollout errors of the ego path (running sum of (dx, dy) over the chunk):
+//    FDE = mean over samples of |path_pred(A) - path_true(A)| after the last
+//    step, ADE = mean over samples and steps of |path_pred(k) - path_true(k)|;
+//  - the same RMSEs per horizon step k = 0..A-1;
+//  - agg_z = mean over the six components of the z-space RMSE (each
+//    component's RMSE divided by its training-split std);
+//  - delta_x = agg_z(ablation) / agg_z(full), per model.
+// Groups: "aggregate" (every sample), "loading", "driving" (task groups).
+// With K draws per sample, "mean" pools every draw and "best_of_k" keeps, per
+// sample and ablation, the draw with the lowest z-space MSE over its chunk.
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "core/norm_stats.h"
+
+namespace sensvla::eval {
+
+constexpr int kChunk = 10;  // actions per chunk (SPEC §1)
+using Chunk = std::array<std::array<double, kActionDim>, kChunk>;
+
+// Metric keys of the six components, in SPEC order, then the displacement.
+extern const std::array<const char*, kActionDim> kComponentKeys;  // vx steer dx dy arm_rate bucket_rate
+constexpr const char* kDisplacementKey = "dx+dy";
+
+struct PredictionRecord {
+  std::string sample;      // sample id
+  std::string sequence;
+  std::string task_group;  // loading | driving
+  std::string ablation;    // full | img-blur | no-state-hist | no-bev | no-cam
+  int draw = 0;            // sampling draw 0..K-1
+  Chunk predicted{}, ground_truth{};
+};
+
+struct GroupMetrics {
+  std::map<std::string, double> rmse;  // the six components + "dx+dy"
+  std::vector<std::map<std::string, double>> rmse_per_step;  // [kChunk]
+  double fde = 0, ade = 0;
+  double agg_z = 0;
+  int64_t samples = 0;  // records that contributed (samples x draws for "mean")
+};
+
+struct AblationMetrics {
+  std::map<std::string, GroupMetrics> groups;  // aggregate, loading, driving (when present)
+  double agg_z = 0;    // of the aggregate group
+  double delta_x = 0;  // agg_z / agg_z(full); 0 when there is no full
+};
+
+struct EvalMetrics {
+  std::map<std::string, AblationMetrics> ablations;  // "mean" pooling
+  std::map<std::string, AblationMetrics> best_of_k;  // only when some sample has > 1 draw
+  int draws = 1;
+};
+
+// Computes everything above. `stats` gives the std of each action component
+// for z-space. Throws BadInput on non-finite values, naming the sample.
+EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const ComponentStats& action_stats);
+
+// metrics.json layout (issue 11):
+// {"ablations": {"<name>": {"groups": {"aggregate": {"rmse": {...}, "fde", "ade", "samples", "agg_z",
+//   "rmse_per_step": [...]}, ...}, "agg_z", "delta_x"}}, "best_of_k": {...}, "draws": K}
+nlohmann::json metrics_to_json(const EvalMetrics& metrics);
+
+// predictions.jsonl: one JSON object per line, {"sample", "sequence",
+// "task_group", "ablation", "draw", "predicted": 10x6, "ground_truth": 10x6}.
+nlohmann::json record_to_json(const PredictionRecord& record);
+PredictionRecord record_from_json(const nlohmann::json& j, const std::string& where);
+std::vector<PredictionRecord> read_predictions(const std::string& path);
+
+}  // namespace sensvla::eval
