@@ -1,0 +1,19 @@
+# sensvla_data: recordings -> synchronised, validated samples (SPEC §3),
+# the split, normalisation statistics, transforms and the batch loader.
+# Only loader.{h,cpp} use torch (the collated Batch); every other header is
+# torch-free. Needs the I/O library, so it is left out of the model-only build.
+if(NOT SENSVLA_MODEL_ONLY)
+  sensvla_library(sensvla_data TORCH
+    SOURCES
+      assembler.cpp
+      dataset.cpp
+      index_cache.cpp
+      loader.cpp
+      recording.cpp
+      sample.cpp
+      split.cpp
+      stats.cpp
+      sync.cpp
+      transforms.cpp
+    DEPS sensvla_core sensvla_io Threads::Threads)
+endif()

@@ -1,0 +1,68 @@
+// Sample assembly from the recording file: the camera frames (JPEG decoded
+// with libjpeg-turbo, or raw rgb8 Image) and the lidar cloud accumulated over
+// the window from both lidars, each point moved into lidar_front at t0:
+//
+//   p_lf(t0) = inv(T_odom_base(t0) * T_base_lf) * T_odom_base(t_p) * T_base_sensor * p
+//
+// with T_odom_base interpolated at every point's own time t_p = sweep stamp
+// + t (the sweep stamp is the sweep START, t >= 0 the offset). Points later
+// than t0 (the tail of a sweep that started just before t0) are not yet
+// observable at t0 and are left out; non-finite points are skipped.
+// One assembler per worker thread: it keeps its own reader and buffers.
+// Torch-free.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "data/recording.h"
+#include "data/sample.h"
+
+namespace sensvla::io {
+class McapReader;
+namespace msg {
+struct PointCloud2;
+}
+}  // namespace sensvla::io
+
+namespace sensvla::data {
+
+// Seconds spent per stage, accumulated over calls.
+struct StageTimes {
+  double read_s = 0;    // MCAP read + CDR decode of the heavy messages
+  double decode_s = 0;  // JPEG decode / raw copy
+  double lidar_s = 0;   // accumulation with ego-motion compensation
+  double lowdim_s = 0;  // state, history, actions
+  int64_t samples = 0;
+};
+
+// Appends the points of `cloud` (a sweep of the lidar whose extrinsics are
+// `sensor_in_base`) to `out` as (x, y, z, intensity, lag) rows in lidar_front
+// at t0. `odom_to_lf` = inv(T_odom_base(t0) * T_base_lf).
+void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, const Pose& sensor_in_base,
+                      const Pose& odom_to_lf, int64_t t0, std::vector<float>* out);
+
+class SampleAssembler {
+ public:
+  SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config);
+  ~SampleAssembler();
+
+  // Builds the full sample at a kept tick. `with_lidar` false leaves the
+  // points empty (the baseline model loads no lidar).
+  void assemble(int64_t t0, Sample* out, bool with_lidar = true, StageTimes* times = nullptr);
+
+  const Recording& recording() const { return *recording_; }
+
+ private:
+  struct Wanted;
+  void read_heavy(const std::vector<Wanted>& wanted, Sample* out, bool with_lidar, StageTimes* times);
+
+  std::shared_ptr<const Recording> recording_;
+  DataConfig config_;
+  std::unique_ptr<io::McapReader> reader_;
+  std::unique_ptr<io::msg::PointCloud2> cloud_;  // reused decode buffer
+};
+
+}  // namespace sensvla::data
