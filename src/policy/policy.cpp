@@ -1,0 +1,156 @@
+// Policy: raw observation -> model inputs (the preprocessing transforms in
+// order) -> PolicyModel::sample -> physical-unit chunk.
+#include "policy/policy.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <c10/core/InferenceMode.h>
+#include <torch/cuda.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/timer.h"
+#include "policy/policy_impl.h"
+#include "text/prompt.h"
+#include "vlm/image_preprocess.h"
+
+namespace sensvla::policy {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+torch::Device parse_device(const std::string& name) {
+  if (name != "cpu" && name.rfind("cuda", 0) != 0) throw_bad_input("device: '" + name + "': expected cpu or cuda[:N]");
+  torch::Device device = torch::kCPU;
+  try {
+    device = torch::Device(name);
+  } catch (const c10::Error&) {
+    throw_bad_input("device: '" + name + "': expected cpu or cuda[:N]");
+  }
+  if (device.is_cuda() && !torch::cuda::is_available()) throw_bad_input("device: '" + name + "': no CUDA device");
+  return device;
+}
+
+void check_finite(const float* v, size_t n, const std::string& what) {
+  for (size_t i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) throw_bad_input("observation." + what + "[" + std::to_string(i) + "]: not finite");
+}
+
+torch::Tensor image_tensor(const RgbImage& image, const char* name) {
+  const auto expected = static_cast<size_t>(std::max<int64_t>(image.height, 0) * std::max<int64_t>(image.width, 0) * 3);
+  if (image.height <= 0 || image.width <= 0 || image.pixels.size() != expected) {
+    throw_bad_input(std::string("observation.") + name + ": " + std::to_string(image.pixels.size()) +
+                    " bytes for " + std::to_string(image.height) + "x" + std::to_string(image.width) +
+                    ", expected height*width*3 with positive sides");
+  }
+  return torch::from_blob(const_cast<uint8_t*>(image.pixels.data()), {image.height, image.width, 3}, torch::kUInt8);
+}
+
+text::ViewGrid view_grid(const vlm::Grid& g) { return {g[0], g[1], g[2]}; }
+
+}  // namespace
+
+ModelInput Policy::Impl::inputs(const Observation& obs, StageTimers& timers) {
+  auto scope = timers.scope("preprocess");
+  const auto& c = state.config;
+  const auto& vc = model->vlm->config;
+  std::vector<torch::Tensor> views;
+  if (obs.front) views.push_back(image_tensor(*obs.front, "front"));
+  if (obs.rear) views.push_back(image_tensor(*obs.rear, "rear"));
+  ModelInput in;
+  std::optional<text::ViewGrid> front, rear;
+  if (!views.empty()) {
+    auto pre = vlm::preprocess_views(views, vc.image, c.vlm.image_max_pixels);
+    in.vlm.pixel_values = pre.pixel_values.to(device);
+    in.vlm.grids = pre.grids;
+    size_t next = 0;
+    if (obs.front) front = view_grid(pre.grids[next++]);
+    if (obs.rear) rear = view_grid(pre.grids[next++]);
+  }
+  auto prompt = text::build_vla_prompt(*tokenizer, obs.prompt, front, rear, {vc.vision.spatial_merge_size});
+  in.vlm.ids = {std::vector<int64_t>(prompt.ids.begin(), prompt.ids.end())};
+
+  check_finite(obs.state.data(), obs.state.size(), "state");
+  std::array<float, kStateDim> s = obs.state;
+  normalize(state.stats.state, s.data(), 1);
+  in.vlm.state = torch::from_blob(s.data(), {1, kStateDim}, torch::kFloat32).clone().to(device);
+
+  const auto length = static_cast<size_t>(c.data.history_length);
+  if (obs.history.size() != length) {
+    throw_bad_input("observation.history: " + std::to_string(obs.history.size()) + " states, expected " +
+                    std::to_string(length));
+  }
+  std::vector<float> h(length * kStateDim);
+  for (size_t i = 0; i < length; ++i) std::copy(obs.history[i].begin(), obs.history[i].end(), h.begin() + i * kStateDim);
+  check_finite(h.data(), h.size(), "history");
+  normalize(state.stats.state, h.data(), static_cast<int64_t>(length));
+  in.history = torch::from_blob(h.data(), {1, static_cast<int64_t>(length), kStateDim}, torch::kFloat32)
+                   .clone()
+                   .to(device);
+
+  if (model->kind == ModelKind::SensVLA) {  // the baseline never reads the cloud
+    if (obs.points.size() % 5 != 0) {
+      throw_bad_input("observation.points: " + std::to_string(obs.points.size()) +
+                      " floats, expected a multiple of 5 (x, y, z, intensity, time lag)");
+    }
+    const auto n = static_cast<int64_t>(obs.points.size() / 5);
+    in.points = torch::from_blob(const_cast<float*>(obs.points.data()), {n, 5}, torch::kFloat32).clone().to(device);
+    in.point_batch = torch::zeros({n}, torch::TensorOptions(device).dtype(torch::kInt64));
+  }
+  return in;
+}
+
+ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation) {
+  std::lock_guard<std::mutex> lock(mutex);
+  c10::InferenceMode inference;
+  StageTimers timers;
+  ModelInput in = inputs(obs, timers);
+  apply_ablation(in, ablation, model->vlm->config);
+  auto z = model->sample(in, noise, &timers);  // [1, A, 6]
+  ActionChunk chunk;
+  {
+    auto scope = timers.scope("postprocess");
+    auto cpu = z.to(torch::kCPU, torch::kFloat32).contiguous();
+    chunk.steps = cpu.size(1);
+    chunk.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
+    denormalize(state.stats.action, chunk.values.data(), chunk.steps);
+  }
+  stages.clear();
+  for (const auto& [name, stat] : timers.stages()) stages.emplace_back(name, stat.total * 1e3);
+  return chunk;
+}
+
+Policy Policy::load(const std::string& checkpoint_dir, const std::string& device_name) {
+  auto impl = std::make_unique<Impl>();
+  impl->device = parse_device(device_name);
+  impl->state = read_policy_state(checkpoint_dir);
+  const std::string tokenizer_path = (fs::path(impl->state.vlm_dir) / "tokenizer.json").string();
+  if (!fs::exists(tokenizer_path)) throw_bad_input(tokenizer_path + ": missing (the VLM checkpoint's tokenizer)");
+  impl->tokenizer = text::Tokenizer::load(tokenizer_path);
+  impl->model = load_policy_model(impl->state, impl->device);
+  impl->model->eval();
+  const auto& c = impl->state.config;
+  auto gen = at::detail::createCPUGenerator(static_cast<uint64_t>(c.flow.noise_seed));
+  impl->noise = at::normal(0.0, 1.0, {1, c.data.chunk_length, kActionDim}, gen,
+                           torch::TensorOptions().dtype(torch::kFloat32))
+                    .to(impl->device);
+  return Policy(std::move(impl));
+}
+
+Policy::Policy(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Policy::Policy(Policy&&) noexcept = default;
+Policy& Policy::operator=(Policy&&) noexcept = default;
+Policy::~Policy() = default;
+
+ActionChunk Policy::act(const Observation& observation) { return impl_->act(observation, Ablation{}); }
+ActionChunk Policy::act(const Observation& observation, const Ablation& ablation) {
+  return impl_->act(observation, ablation);
+}
+const Config& Policy::config() const { return impl_->state.config; }
+const NormStats& Policy::stats() const { return impl_->state.stats; }
+bool Policy::uses_lidar() const { return impl_->model->kind == ModelKind::SensVLA; }
+const StageMillis& Policy::last_stage_ms() const { return impl_->stages; }
+
+}  // namespace sensvla::policy

@@ -1,0 +1,83 @@
+// The Policy API (SPEC §8): load a checkpoint directory, hand it raw sensor
+// data, get the 10 × 6 action chunk in physical units. This is what the
+// runtime, the demo and the benchmarks call; training and evaluation use
+// PolicyModel (model.h) directly on batches.
+//
+// act(): images -> Qwen3-VL preprocessing; prompt -> tokenizer (the one in
+// the VLM checkpoint directory); state and history -> z-scores with the
+// checkpoint's statistics; cloud -> BEV tokens (sensvla only; the baseline
+// never reads `points`); then the model's context and the flow solver from
+// a fixed noise draw (flow.noise_seed, drawn once at load, so act is a
+// deterministic function of the observation); the chunk is de-normalised.
+//
+// Threading: one caller at a time is the contract; calls from several
+// threads are serialised by a mutex, never interleaved. Working tensors
+// are recreated per call with the same shapes, so the allocator's pools
+// stop growing after the first call (measured by the benchmark).
+//
+// Torch-free header: the runtime links it without including LibTorch.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/config.h"
+#include "core/norm_stats.h"
+#include "policy/ablation.h"
+
+namespace sensvla::policy {
+
+struct RgbImage {
+  int64_t height = 0, width = 0;
+  std::vector<uint8_t> pixels;  // [height, width, 3] row-major RGB
+};
+
+struct Observation {
+  std::optional<RgbImage> front, rear;  // an absent camera is nullopt
+  std::vector<float> points;            // [N, 5] row-major: x, y, z, intensity, time lag (s), lidar_front frame
+  std::array<float, kStateDim> state{};  // s(t0), physical units, SPEC §1 order
+  std::vector<std::array<float, kStateDim>> history;  // the L states before t0, oldest first
+  std::string prompt;                   // the task text
+};
+
+struct ActionChunk {
+  int64_t steps = 0;
+  std::vector<float> values;  // [steps, 6] physical units, SPEC §1 order
+  float at(int64_t step, int component) const { return values[static_cast<size_t>(step * kActionDim + component)]; }
+};
+
+// Wall time of each stage of the last act(), in order: preprocess, vlm,
+// history, bev (sensvla), expert, postprocess.
+using StageMillis = std::vector<std::pair<std::string, double>>;
+
+class Policy {
+ public:
+  // device: "cpu", "cuda" or "cuda:N". BadInput for an unusable directory.
+  static Policy load(const std::string& checkpoint_dir, const std::string& device = "cpu");
+  Policy(Policy&&) noexcept;
+  Policy& operator=(Policy&&) noexcept;
+  ~Policy();
+
+  ActionChunk act(const Observation& observation);
+  // The same with a modality mask (the robustness ablations).
+  ActionChunk act(const Observation& observation, const Ablation& ablation);
+
+  const Config& config() const;
+  const NormStats& stats() const;
+  bool uses_lidar() const;
+  const StageMillis& last_stage_ms() const;
+
+  struct Impl;
+  Impl& impl() { return *impl_; }  // for benchmarks and tests that time or probe the model
+
+ private:
+  explicit Policy(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace sensvla::policy
