@@ -1,0 +1,111 @@
+// Lidar path timings (see pillar_bench.h). Each figure is the median of
+// `repeats` runs after one untimed warm-up; CUDA work is synchronised before
+// the clock stops.
+#include "lidar/pillar_bench.h"
+
+#include <ATen/Parallel.h>
+#include <torch/cuda.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "core/error.h"
+#include "core/timer.h"
+#include "lidar/bev_tokens.h"
+#include "lidar/encoder.h"
+#include "lidar/pillars_reference.h"
+#include "lidar/synthetic_cloud.h"
+
+namespace sensvla::lidar {
+namespace {
+
+struct Timer {
+  bool cuda;
+  const std::function<void()>& tick;
+
+  template <class F>
+  double median_ms(int repeats, F&& run) {
+    run();  // warm-up: allocator, caches, lazy initialisation
+    sync();
+    std::vector<double> ms;
+    for (int r = 0; r < repeats; ++r) {
+      Stopwatch watch;
+      run();
+      sync();
+      ms.push_back(watch.millis());
+      if (tick) tick();
+    }
+    std::sort(ms.begin(), ms.end());
+    return ms[ms.size() / 2];
+  }
+  void sync() const {
+    if (cuda) torch::cuda::synchronize();
+  }
+};
+
+torch::Device bench_device(const std::string& name) {
+  if (name == "cpu") return torch::kCPU;
+  if (name == "cuda") {
+    if (!torch::cuda::is_available()) throw_bad_input("--device: cuda requested, but no CUDA device is available");
+    return torch::kCUDA;
+  }
+  throw_bad_input("--device: expected cpu or cuda, found '" + name + "'");
+}
+
+void bench_model(const Config& config, const PillarBenchOptions& o, Pillariser& pillariser,
+                 const torch::Tensor& cloud, Timer& timer, PillarBenchResult& r) {
+  torch::NoGradGuard no_grad;
+  auto device = bench_device(o.device);
+  PointPillarsEncoder encoder(config.lidar);
+  BevTokenizer tokenizer(config);
+  encoder->freeze();
+  tokenizer->eval();
+  encoder->to(device);
+  tokenizer->to(device);
+  auto points = cloud.to(device);
+  auto pillars = pillariser.run(points);
+  torch::Tensor bev;
+  r.encoder_ms_median = timer.median_ms(o.repeats, [&] { bev = encoder->forward(pillars); });
+  r.tokens_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(bev); });
+  r.path_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(encoder->forward(pillariser.run(points))); });
+  r.bev_channels = bev.size(1);
+  r.bev_height = bev.size(2);
+  r.bev_width = bev.size(3);
+}
+
+}  // namespace
+
+int64_t pillar_bench_runs(const PillarBenchOptions& o) {
+  return 2 * o.repeats + (o.reference ? 3 : 0) + (o.encoder ? 3 * o.repeats : 0);
+}
+
+PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOptions& o,
+                                   const std::function<void()>& tick) {
+  if (o.points < 1) throw_bad_input("--points: expected a positive count, got " + std::to_string(o.points));
+  if (o.threads < 1) throw_bad_input("--threads: expected a positive count, got " + std::to_string(o.threads));
+  if (o.repeats < 1) throw_bad_input("--repeats: expected a positive count, got " + std::to_string(o.repeats));
+  auto device = bench_device(o.device);
+  int threads_before = at::get_num_threads();
+  at::set_num_threads(o.threads);
+  Pillariser pillariser(config.lidar);
+  auto cloud = synthetic_cloud(config.lidar, o.points, o.seed);
+  PillarBenchResult r;
+  r.points = o.points;
+  Timer cpu_timer{false, tick};
+  Pillars pillars;
+  r.cpu_ms_median = cpu_timer.median_ms(o.repeats, [&] { pillars = pillariser.run_cpu(cloud); });
+  r.pillars = pillars.coords.size(0);
+  r.stats = pillars.stats;
+  Timer device_timer{device.is_cuda(), tick};
+  auto on_device = cloud.to(device);
+  r.tensor_ms_median = device_timer.median_ms(o.repeats, [&] { pillariser.run_tensor(on_device); });
+  if (o.reference) {
+    r.reference_ms_median = cpu_timer.median_ms(3, [&] { pillarise_reference(pillariser.grid(), cloud); });
+  }
+  if (o.encoder) bench_model(config, o, pillariser, cloud, device_timer, r);
+  at::set_num_threads(threads_before);
+  return r;
+}
+
+}  // namespace sensvla::lidar

@@ -1,0 +1,7 @@
+# Lidar tests: pillariser, encoder, BEV tokens, cache. CUDA checks live in
+# test_lidar_gpu (label gpu) and skip without a device.
+sensvla_test(test_lidar_pillars TORCH SOURCES test_pillars.cpp DEPS sensvla_lidar LABELS unit)
+sensvla_test(test_lidar_encoder TORCH SOURCES test_encoder.cpp DEPS sensvla_lidar LABELS unit)
+sensvla_test(test_lidar_bev_tokens TORCH SOURCES test_bev_tokens.cpp DEPS sensvla_lidar LABELS unit)
+sensvla_test(test_lidar_bev_cache TORCH SOURCES test_bev_cache.cpp DEPS sensvla_lidar LABELS unit)
+sensvla_test(test_lidar_gpu TORCH SOURCES test_gpu.cpp DEPS sensvla_lidar LABELS gpu)
