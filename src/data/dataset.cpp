@@ -91,8 +91,18 @@ void Dataset::build_index() {
         sequences_[i] = std::move(*cached);
         ++hits;
       } else {
-        sequences_[i] = index_recording(load_recording(path), options_.config);
-        if (cache_writable) save_cached_index(cache_path(options_.dir, name), fp, options_.config, sequences_[i]);
+        try {
+          sequences_[i] = index_recording(load_recording(path), options_.config);
+          if (cache_writable) save_cached_index(cache_path(options_.dir, name), fp, options_.config, sequences_[i]);
+        } catch (const Error& e) {
+          // Not readable as MCAP at all: a report line and no samples, like
+          // any other damage; the rest of the dataset is still usable.
+          if (e.kind() != Error::Kind::BadInput) throw;
+          sequences_[i] = SequenceIndex{};
+          sequences_[i].name = name;
+          sequences_[i].path = path;
+          sequences_[i].problems.push_back(std::string(e.what()) + " (recording skipped)");
+        }
       }
       std::lock_guard<std::mutex> lock(progress_mutex);
       progress.advance();

@@ -2,6 +2,8 @@
 #include "data/recording.h"
 
 #include <algorithm>
+#include <cmath>
+#include <initializer_list>
 #include <filesystem>
 #include <numeric>
 #include <set>
@@ -45,6 +47,13 @@ io::msg::Header read_header_prefix(const uint8_t* data, size_t size, const char*
   return h;
 }
 
+// Non-finite values would poison statistics and poses: such a message is
+// dropped with a problem line instead.
+void require_finite(std::initializer_list<double> values, const char* what) {
+  for (double v : values)
+    if (!std::isfinite(v)) throw_bad_input(std::string(what) + ": non-finite value");
+}
+
 Pose pose_of(const io::msg::Transform& t) {
   return {normalized({t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z}),
           {t.translation.x, t.translation.y, t.translation.z}};
@@ -77,6 +86,7 @@ class Collector {
   void dispatch(const std::string& topic, const io::MessageView& m);
   void on_camera(int i, const io::MessageView& m);
   void on_lidar(int i, const io::MessageView& m);
+  bool on_vehicle(const std::string& topic, const io::MessageView& m);  // odom, joints, command
 
   Recording* r_;
   io::msg::PointCloud2 cloud_;  // reused: validating a sweep allocates once
@@ -108,6 +118,41 @@ void Collector::on_lidar(int i, const io::MessageView& m) {
   push(r_->lidar[i], m.channel->topic, stamp_of(cloud_.header), MessageRef{m.log_time, m.sequence, false});
 }
 
+bool Collector::on_vehicle(const std::string& topic, const io::MessageView& m) {
+  if (topic == Topics::odom) {
+    const auto o = io::decode<io::msg::Odometry>(m.data, m.size);
+    const auto& p = o.pose.pose;
+    const auto& q = p.orientation;
+    require_finite({p.position.x, p.position.y, p.position.z, q.w, q.x, q.y, q.z, o.twist.twist.linear.x,
+                    o.twist.twist.angular.z}, "Odometry");
+    if (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z < 1e-12) throw_bad_input("Odometry: zero orientation quaternion");
+    OdomValue v{{normalized({p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z}),
+                 {p.position.x, p.position.y, p.position.z}},
+                o.twist.twist.linear.x,
+                o.twist.twist.angular.z};
+    push(r_->odom, topic, stamp_of(o.header), v);
+    return true;
+  }
+  if (topic == Topics::joints) {
+    const auto j = io::decode<io::msg::JointState>(m.data, m.size);
+    JointValue v;
+    for (size_t k = 0; k < j.name.size() && k < j.position.size(); ++k) {
+      if (j.name[k] == "articulation") v.articulation = j.position[k];
+      if (j.name[k] == "boom") v.boom = j.position[k];
+      if (j.name[k] == "bucket") v.bucket = j.position[k];
+    }
+    push(r_->joints, topic, stamp_of(j.header), v);
+    return true;
+  }
+  if (topic == Topics::command) {
+    const auto c = io::decode<io::msg::LoaderCommand>(m.data, m.size);
+    require_finite({c.vx, c.articulation, c.boom_rate, c.bucket_rate}, "LoaderCommand");
+    push(r_->command, topic, stamp_of(c.header), CommandValue{c.vx, c.articulation, c.boom_rate, c.bucket_rate});
+    return true;
+  }
+  return false;
+}
+
 void Collector::dispatch(const std::string& topic, const io::MessageView& m) {
   for (int i = 0; i < Topics::kCameras; ++i) {
     if (topic == Topics::camera_compressed[i] || topic == Topics::camera_raw[i]) return on_camera(i, m);
@@ -125,31 +170,10 @@ void Collector::dispatch(const std::string& topic, const io::MessageView& m) {
     imu_frames[i].insert(imu.header.frame_id);
     const auto& a = imu.linear_acceleration;
     const auto& g = imu.angular_velocity;
+    require_finite({a.x, a.y, a.z, g.x, g.y, g.z}, "Imu");
     return push(r_->imu[i], topic, stamp_of(imu.header), ImuValue{{a.x, a.y, a.z}, {g.x, g.y, g.z}});
   }
-  if (topic == Topics::odom) {
-    const auto o = io::decode<io::msg::Odometry>(m.data, m.size);
-    const auto& p = o.pose.pose;
-    OdomValue v{{normalized({p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z}),
-                 {p.position.x, p.position.y, p.position.z}},
-                o.twist.twist.linear.x,
-                o.twist.twist.angular.z};
-    return push(r_->odom, topic, stamp_of(o.header), v);
-  }
-  if (topic == Topics::joints) {
-    const auto j = io::decode<io::msg::JointState>(m.data, m.size);
-    JointValue v;
-    for (size_t k = 0; k < j.name.size() && k < j.position.size(); ++k) {
-      if (j.name[k] == "articulation") v.articulation = j.position[k];
-      if (j.name[k] == "boom") v.boom = j.position[k];
-      if (j.name[k] == "bucket") v.bucket = j.position[k];
-    }
-    return push(r_->joints, topic, stamp_of(j.header), v);
-  }
-  if (topic == Topics::command) {
-    const auto c = io::decode<io::msg::LoaderCommand>(m.data, m.size);
-    return push(r_->command, topic, stamp_of(c.header), CommandValue{c.vx, c.articulation, c.boom_rate, c.bucket_rate});
-  }
+  if (on_vehicle(topic, m)) return;
   if (topic == Topics::prompt) {
     auto s = io::decode<io::msg::String>(m.data, m.size);
     return push(r_->prompt, topic, static_cast<int64_t>(m.log_time), std::move(s.data));
@@ -203,7 +227,6 @@ std::string calibration_problem(const Recording& r, const Collector& c) {
     for (const auto& f : c.imu_frames[i]) needed.push_back({Topics::imu[i], f});
   for (const auto& [what, frame] : needed)
     if (!r.frames.count(frame)) return "no /tf_static transform from '" + frame + "' (" + what + ") to base_link";
-  if (r.lidar[0].size() && !r.frames.count(r.lidar_frame[0])) return "no lidar_front extrinsics";
   return "";
 }
 

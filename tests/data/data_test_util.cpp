@@ -125,11 +125,9 @@ io::msg::PointCloud2 wall_sweep(const Fixture& f, int lidar, int64_t stamp, cons
   return cloud;
 }
 
-std::string write_fixture(const std::string& path, const Fixture& f) {
-  Writer w(path, f);
-  w.raw().write_metadata({"sensvla", {{"scenario", f.scenario}, {"seed", "7"}, {"simulator", "fixture"}}});
-  w.series<io::msg::TFMessage>("/tf_static", 1.0 / f.duration_s, 0, [&](int64_t) { return tf_static(f); });
-  w.series<io::msg::String>("/task/prompt", 1.0 / f.duration_s, 0, [&](int64_t) { return io::msg::String{"load the truck"}; });
+namespace {
+
+void write_vehicle(Writer& w, const Fixture& f) {
   w.series<io::msg::LoaderCommand>("/vehicle/command", 25, 0, [&](int64_t t) {
     io::msg::LoaderCommand c;
     c.vx = f.speed;
@@ -156,6 +154,10 @@ std::string write_fixture(const std::string& path, const Fixture& f) {
     j.position = {0.1, 0.2, 0.3};
     return j;
   });
+}
+
+// IMU i: ax = 0.1 i, wz = yaw_rate + 1e-6 * (ms since start), so a value names its time.
+void write_imus(Writer& w, const Fixture& f) {
   const char* imus[3] = {"/sensors/imu_front", "/sensors/imu_rear", "/sensors/imu_cab"};
   const char* imu_frames[3] = {"imu_front", "imu_rear", "imu_cab"};
   for (int i = 0; i < 3; ++i) {
@@ -167,25 +169,24 @@ std::string write_fixture(const std::string& path, const Fixture& f) {
       return m;
     });
   }
-  std::vector<uint8_t> rgb(16 * 12 * 3, 128);
+}
+
+// 16 x 12 frames with pixel k = 7k mod 256; front optionally raw rgb8.
+void write_cameras(Writer& w, const Fixture& f) {
+  std::vector<uint8_t> rgb(16 * 12 * 3);
   for (size_t k = 0; k < rgb.size(); ++k) rgb[k] = static_cast<uint8_t>(k * 7);
   const auto jpeg = io::encode_jpeg(rgb.data(), 16, 12, 90);
   const char* cams[2] = {"camera_front", "camera_rear"};
   for (int i = 0; i < 2; ++i) {
     const std::string base = std::string("/sensors/") + cams[i];
+    auto compressed = [&, i](int64_t) { return io::msg::CompressedImage{{{}, cams[i]}, "jpeg", jpeg}; };
     if (i == 0 && f.raw_front_camera) {
-      w.series<io::msg::Image>(base + "/image", 15, 10 * kMs, [&](int64_t) {
-        io::msg::Image m{{{}, "camera_front"}, 12, 16, "rgb8", 0, 48, rgb};
-        return m;
-      });
+      w.series<io::msg::Image>(base + "/image", 15, 10 * kMs,
+                               [&](int64_t) { return io::msg::Image{{{}, "camera_front"}, 12, 16, "rgb8", 0, 48, rgb}; });
     } else if (i == 0 && !f.camera_front_stamps.empty()) {
-      w.series_at<io::msg::CompressedImage>(base + "/image/compressed", f.camera_front_stamps, [&, i](int64_t) {
-        return io::msg::CompressedImage{{{}, cams[i]}, "jpeg", jpeg};
-      });
+      w.series_at<io::msg::CompressedImage>(base + "/image/compressed", f.camera_front_stamps, compressed);
     } else {
-      w.series<io::msg::CompressedImage>(base + "/image/compressed", 15, 10 * kMs, [&, i](int64_t) {
-        return io::msg::CompressedImage{{{}, cams[i]}, "jpeg", jpeg};
-      });
+      w.series<io::msg::CompressedImage>(base + "/image/compressed", 15, 10 * kMs, compressed);
     }
     if (i == 0 && !f.camera_info_front) continue;
     w.series<io::msg::CameraInfo>(base + "/camera_info", 1, 0, [&, i](int64_t) {
@@ -196,6 +197,19 @@ std::string write_fixture(const std::string& path, const Fixture& f) {
       return c;
     });
   }
+}
+
+}  // namespace
+
+std::string write_fixture(const std::string& path, const Fixture& f) {
+  Writer w(path, f);
+  w.raw().write_metadata({"sensvla", {{"scenario", f.scenario}, {"seed", "7"}, {"simulator", "fixture"}}});
+  w.series<io::msg::TFMessage>("/tf_static", 1.0 / f.duration_s, 0, [&](int64_t) { return tf_static(f); });
+  w.series<io::msg::String>("/task/prompt", 1.0 / f.duration_s, 0,
+                            [&](int64_t) { return io::msg::String{"load the truck"}; });
+  write_vehicle(w, f);
+  write_imus(w, f);
+  write_cameras(w, f);
   const char* lidars[2] = {"lidar_front", "lidar_rear"};
   for (int i = 0; i < 2; ++i) {
     w.series<io::msg::PointCloud2>(std::string("/sensors/") + lidars[i] + "/points", 10, 5 * kMs + i * 20 * kMs,
