@@ -3,13 +3,19 @@
 // largest gap, the metadata records, and every problem found. Damage the
 // reader can recover from is listed, not fatal; a file that is not MCAP at
 // all is a one-line error with exit status 2.
+//
+// With --frame T --png OUT.png it instead renders what the machine saw at
+// T seconds into the recording (both cameras and the fused lidar BEV, see
+// sim/frame_render.h) into a PNG.
 #include <cstdio>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "io/image_codec.h"
 #include "io/inspect.h"
+#include "sim/frame_render.h"
 
 namespace sensvla::cli {
 namespace {
@@ -18,7 +24,25 @@ struct Args {
   std::string path;
   bool json = false;
   io::InspectOptions options;
+  double frame = -1;
+  std::string png;
 };
+
+void render(const Args& a) {
+  sim::FrameRender f = sim::render_frame(a.path, a.frame);
+  io::write_png(a.png, f.rgb.data(), f.width, f.height);
+  if (a.json) {
+    nlohmann::json doc = {{"file", a.path}, {"frame_s", a.frame}, {"stamp_ns", f.stamp_ns}, {"png", a.png},
+                          {"width", f.width}, {"height", f.height}, {"front_camera_stamp_ns", f.front_stamp_ns},
+                          {"rear_camera_stamp_ns", f.rear_stamp_ns}, {"lidar_sweeps", f.sweeps},
+                          {"lidar_points", f.points}, {"notes", f.notes}};
+    std::printf("%s\n", doc.dump(2).c_str());
+    return;
+  }
+  std::printf("%s: frame at %.3f s -> %s (%dx%d), %d lidar sweeps, %llu points\n", a.path.c_str(), a.frame,
+              a.png.c_str(), f.width, f.height, f.sweeps, static_cast<unsigned long long>(f.points));
+  for (const auto& n : f.notes) std::printf("  note: %s\n", n.c_str());
+}
 
 void print_human(const io::InspectReport& r) {
   const double seconds = r.message_count ? static_cast<double>(r.end_ns - r.start_ns) * 1e-9 : 0;
@@ -51,7 +75,12 @@ void setup(CLI::App& root) {
   cmd->add_flag("--json", args->json, "print one JSON document on stdout");
   cmd->add_flag("--decode", args->options.decode, "decode every message of a known type and report failures");
   cmd->add_flag("--scan", args->options.scan, "ignore the summary and scan the records");
+  auto* frame = cmd->add_option("--frame", args->frame, "render the view at T seconds into the recording (needs --png)");
+  auto* png = cmd->add_option("--png", args->png, "output PNG of --frame: both cameras and the fused lidar BEV");
+  frame->needs(png);
+  png->needs(frame);
   cmd->callback([args] {
+    if (!args->png.empty()) return render(*args);
     io::InspectReport report = io::inspect_mcap(args->path, args->options);
     if (args->json) {
       std::printf("%s\n", io::to_json(report).dump(2).c_str());

@@ -1,0 +1,106 @@
+// Simulator throughput: simulated seconds per wall second on ONE core for
+// the demo and paper presets, loading and driving, with the per-stage split
+// (world step incl. operator, lidar, cameras + JPEG, BEV ground truth,
+// recording = CDR encode + MCAP/zstd write). Reference measured in the same
+// run: the lidar's culled ray cast against testing every object
+// (World::raycast_all), in rays per second.
+//   bench_sim [--duration S] [--paper-duration S] [--json]
+#include <chrono>
+#include <ctime>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/scene.h"
+#include "sim/simulator.h"
+
+using namespace sensvla::sim;
+
+namespace {
+
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+// CPU time of this thread: on a shared machine wall time also counts the
+// time other processes held the core, CPU time does not.
+double thread_cpu() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+nlohmann::json run_one(const std::string& preset, const std::string& scenario, double duration, bool print) {
+  SimOptions o;
+  o.preset = preset_by_name(preset);
+  o.scenario = scenario, o.duration_s = duration, o.seed = 1;
+  const std::string path = (std::filesystem::temp_directory_path() / ("bench_sim_" + preset + ".mcap")).string();
+  const double t0 = now(), c0 = thread_cpu();
+  SequenceResult r = simulate_sequence(o, 0, path);
+  const double wall = now() - t0, cpu = thread_cpu() - c0;
+  std::filesystem::remove(path);
+  const StageTimes& s = r.times;
+  const double other = cpu - s.world - s.lidar - s.cameras - s.bev - s.recording;  // scene generation, setup
+  if (print) {
+    std::printf("%-6s %-8s %6.0f sim-s in %7.2f s wall, %7.2f s cpu: %6.2fx real time per core (%.2fx by wall) | CPU ms per sim-s: world %5.1f, lidar %6.1f, "
+                "cameras+jpeg %6.1f, bev %5.1f, recording %5.1f, other %4.1f | %.1f MB/sim-s\n",
+                preset.c_str(), scenario.c_str(), duration, wall, cpu, duration / cpu, duration / wall, 1e3 * s.world / duration,
+                1e3 * s.lidar / duration, 1e3 * s.cameras / duration, 1e3 * s.bev / duration,
+                1e3 * s.recording / duration, 1e3 * other / duration, r.bytes / 1e6 / duration);
+  }
+  return {{"preset", preset}, {"scenario", scenario}, {"sim_s", duration}, {"wall_s", wall},
+          {"cpu_s", cpu}, {"realtime_factor_cpu", duration / cpu}, {"realtime_factor_wall", duration / wall}, {"world_s", s.world}, {"lidar_s", s.lidar},
+          {"cameras_s", s.cameras}, {"bev_s", s.bev}, {"recording_s", s.recording}, {"bytes", r.bytes}};
+}
+
+// Rays per second of the culled path and of the test-every-object reference.
+nlohmann::json ray_reference(bool print) {
+  Rng rng(5);
+  Scene scene = make_loading_scene(rng);
+  const World& w = scene.world;
+  const Vec3 o{scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y) + 3.6};
+  const RayContext ctx = w.prepare(o, 80, 0);
+  std::vector<Vec3> dirs;
+  for (int i = 0; i < 200000; ++i) {
+    const double el = (-15 + 30 * (i % 16) / 15.0) * M_PI / 180, az = 2 * M_PI * (i / 16) / 512.0;
+    dirs.push_back({std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)});
+  }
+  double checksum = 0;
+  Hit h;
+  double t0 = now();
+  for (const Vec3& d : dirs) checksum += w.raycast(ctx, o, d, 80, &h) ? h.t : 0;
+  const double fast = dirs.size() / (now() - t0);
+  t0 = now();
+  for (const Vec3& d : dirs) checksum -= w.raycast_all(o, d, 80, &h) ? h.t : 0;
+  const double naive = dirs.size() / (now() - t0);
+  if (print) {
+    std::printf("lidar rays (loading scene, %zu objects): culled %.2f Mrays/s, test-every-object reference %.2f "
+                "Mrays/s (%.2fx), checksum %.3g\n",
+                w.boxes.size() + w.spheres.size() + w.cylinders.size(), fast / 1e6, naive / 1e6, fast / naive, checksum);
+  }
+  return {{"culled_rays_per_s", fast}, {"reference_rays_per_s", naive}, {"speedup", fast / naive}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double duration = 60, paper_duration = 10;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--duration") && i + 1 < argc) duration = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--paper-duration") && i + 1 < argc) paper_duration = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--json")) json = true;
+    else {
+      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--json]\n");
+      return 2;
+    }
+  }
+  nlohmann::json doc = {{"runs", nlohmann::json::array()}};
+  if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
+  for (const char* sc : {"loading", "driving"}) doc["runs"].push_back(run_one("demo", sc, duration, !json));
+  for (const char* sc : {"loading", "driving"}) doc["runs"].push_back(run_one("paper", sc, paper_duration, !json));
+  doc["rays"] = ray_reference(!json);
+  if (json) std::printf("%s\n", doc.dump(2).c_str());
+  return 0;
+}

@@ -1,0 +1,174 @@
+// Heightfield ray casting: a 2-D DDA over tiles, a second DDA over the cells
+// of each tile the ray might touch, and an exact quadratic per cell.
+#include "sim/heightfield.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sensvla::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Visits the cells of a grid (unit cells, n_x by n_y) crossed by the 2-D ray
+// g + t*dg for t in [t0, t1], in order; stops when visit returns true.
+template <class F>
+bool dda(double gx, double gy, double dgx, double dgy, double t0, double t1, int n_x, int n_y, F&& visit) {
+  const double px = gx + dgx * t0, py = gy + dgy * t0;
+  int ix = std::clamp(static_cast<int>(std::floor(px)), 0, n_x - 1);
+  int iy = std::clamp(static_cast<int>(std::floor(py)), 0, n_y - 1);
+  const int sx = dgx > 0 ? 1 : -1, sy = dgy > 0 ? 1 : -1;
+  const double ddx = dgx != 0 ? std::abs(1.0 / dgx) : kInf, ddy = dgy != 0 ? std::abs(1.0 / dgy) : kInf;
+  double nx_t = dgx != 0 ? ((dgx > 0 ? ix + 1 - gx : ix - gx) / dgx) : kInf;
+  double ny_t = dgy != 0 ? ((dgy > 0 ? iy + 1 - gy : iy - gy) / dgy) : kInf;
+  double t = t0;
+  while (t < t1) {
+    const double tn = std::min({nx_t, ny_t, t1});
+    if (visit(ix, iy, t, tn)) return true;
+    t = tn;
+    if (nx_t <= ny_t) {
+      ix += sx, nx_t += ddx;
+      if (ix < 0 || ix >= n_x) break;
+    } else {
+      iy += sy, ny_t += ddy;
+      if (iy < 0 || iy >= n_y) break;
+    }
+  }
+  return false;
+}
+
+// Clips [t0, t1] to the slab lo <= o + t d <= hi; false when empty.
+bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
+  if (d == 0) return o >= lo && o <= hi;
+  double a = (lo - o) / d, b = (hi - o) / d;
+  if (a > b) std::swap(a, b);
+  *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
+  return *t0 <= *t1;
+}
+
+}  // namespace
+
+Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, float fill)
+    : x0_(x0), y0_(y0), cell_(cell), nx_(nx), ny_(ny), h_(static_cast<size_t>(nx) * ny, fill) {
+  tx_ = (nx_ - 1 + kTile - 1) / kTile;
+  ty_ = (ny_ - 1 + kTile - 1) / kTile;
+  tile_max_.assign(static_cast<size_t>(tx_) * ty_, fill);
+  sx_ = (tx_ + kSuper - 1) / kSuper, sy_ = (ty_ + kSuper - 1) / kSuper;
+  super_max_.assign(static_cast<size_t>(sx_) * sy_, fill);
+  max_ = fill;
+}
+
+void Heightfield::update_tiles() { update_tiles(0, 0, nx_ - 1, ny_ - 1); }
+
+void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
+  const int a0 = std::max(0, (i0 - 1) / kTile), a1 = std::min(tx_ - 1, i1 / kTile);
+  const int b0 = std::max(0, (j0 - 1) / kTile), b1 = std::min(ty_ - 1, j1 / kTile);
+  for (int b = b0; b <= b1; ++b) {
+    for (int a = a0; a <= a1; ++a) {
+      float m = -std::numeric_limits<float>::infinity();
+      for (int j = b * kTile; j <= std::min(ny_ - 1, (b + 1) * kTile); ++j)
+        for (int i = a * kTile; i <= std::min(nx_ - 1, (a + 1) * kTile); ++i) m = std::max(m, at(i, j));
+      tile_max_[static_cast<size_t>(b) * tx_ + a] = m;
+    }
+  }
+  for (int b = b0 / kSuper; b <= b1 / kSuper; ++b) {
+    for (int a = a0 / kSuper; a <= a1 / kSuper; ++a) {
+      float m = -std::numeric_limits<float>::infinity();
+      for (int j = b * kSuper; j < std::min(ty_, (b + 1) * kSuper); ++j)
+        for (int i = a * kSuper; i < std::min(tx_, (a + 1) * kSuper); ++i) m = std::max(m, tile_max_[static_cast<size_t>(j) * tx_ + i]);
+      super_max_[static_cast<size_t>(b) * sx_ + a] = m;
+    }
+  }
+  max_ = *std::max_element(super_max_.begin(), super_max_.end());
+}
+
+double Heightfield::height(double x, double y) const {
+  const double gx = std::clamp((x - x0_) / cell_, 0.0, nx_ - 1.000001);
+  const double gy = std::clamp((y - y0_) / cell_, 0.0, ny_ - 1.000001);
+  const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+  const double u = gx - i, v = gy - j;
+  return (1 - v) * ((1 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1 - u) * at(i, j + 1) + u * at(i + 1, j + 1));
+}
+
+void Heightfield::gradient(double x, double y, double* dhdx, double* dhdy) const {
+  const double gx = std::clamp((x - x0_) / cell_, 0.0, nx_ - 1.000001);
+  const double gy = std::clamp((y - y0_) / cell_, 0.0, ny_ - 1.000001);
+  const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+  const double u = gx - i, v = gy - j;
+  const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
+  *dhdx = ((h10 - h00) + (h00 - h10 - h01 + h11) * v) / cell_;
+  *dhdy = ((h01 - h00) + (h00 - h10 - h01 + h11) * u) / cell_;
+}
+
+bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, double ta, double tb, double* t,
+                           Vec3* normal) const {
+  const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
+  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+  if (zmin > std::max(std::max(h00, h10), std::max(h01, h11))) return false;
+  // Patch h(u, v) = h00 + a u + b v + e u v with u, v linear in t.
+  const double a = h10 - h00, b = h01 - h00, e = h00 - h10 - h01 + h11;
+  const double u0 = (o.x - x0_) / cell_ - i, v0 = (o.y - y0_) / cell_ - j;
+  const double du = d.x / cell_, dv = d.y / cell_;
+  const double c0 = h00 + a * u0 + b * v0 + e * u0 * v0;
+  const double c1 = a * du + b * dv + e * (u0 * dv + v0 * du);
+  const double c2 = e * du * dv;
+  // f(t) = ray z - surface z; the first t in [ta, tb] with f <= 0.
+  auto f = [&](double s) { return (o.z - c0) + (d.z - c1) * s - c2 * s * s; };
+  double hit = kInf;
+  if (f(ta) <= 0) {
+    hit = ta;
+  } else if (std::abs(c2) < 1e-14) {
+    const double slope = d.z - c1;
+    if (slope < 0) hit = (o.z - c0) / -slope;
+  } else {
+    // -c2 s^2 + (d.z - c1) s + (o.z - c0) = 0, solved without cancellation.
+    const double A = -c2, B = d.z - c1, C = o.z - c0;
+    const double disc = B * B - 4 * A * C;
+    if (disc >= 0) {
+      const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+      double r1 = q / A, r2 = q != 0 ? C / q : kInf;
+      if (r1 > r2) std::swap(r1, r2);
+      hit = r1 >= ta ? r1 : r2;
+    }
+  }
+  if (!(hit >= ta && hit <= tb)) return false;
+  *t = hit;
+  const double u = u0 + du * hit, v = v0 + dv * hit;
+  *normal = normalized({-(a + e * v) / cell_, -(b + e * u) / cell_, 1.0});
+  return true;
+}
+
+bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const {
+  if (empty()) return false;
+  double t0 = t_min, t1 = t_max;
+  if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
+  // Above the highest vertex nothing can be hit.
+  if (!clip(o.z, d.z, -kInf, max_, &t0, &t1)) return false;
+  const double super = cell_ * kTile * kSuper;
+  return dda((o.x - x0_) / super, (o.y - y0_) / super, d.x / super, d.y / super, t0, t1, sx_, sy_,
+             [&](int a, int b, double ta, double tb) {
+               const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+               if (zmin > super_max_[static_cast<size_t>(b) * sx_ + a]) return false;
+               const double tile = cell_ * kTile;
+               const double gx = (o.x - x0_) / tile - a * kSuper, gy = (o.y - y0_) / tile - b * kSuper;
+               const int ntx = std::min(kSuper, tx_ - a * kSuper), nty = std::min(kSuper, ty_ - b * kSuper);
+               return dda(gx, gy, d.x / tile, d.y / tile, ta, tb, ntx, nty, [&](int i, int j, double ca, double cb) {
+                 return tile_hit(a * kSuper + i, b * kSuper + j, o, d, ca, cb, t, normal);
+               });
+             });
+}
+
+// Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
+bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t,
+                           Vec3* normal) const {
+  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+  if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
+  const double cx = (o.x - x0_) / cell_ - a * kTile, cy = (o.y - y0_) / cell_ - b * kTile;
+  const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
+  return dda(cx, cy, d.x / cell_, d.y / cell_, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
+    return hit_cell(a * kTile + i, b * kTile + j, o, d, ca, cb, t, normal);
+  });
+}
+
+}  // namespace sensvla::sim

@@ -1,0 +1,69 @@
+// Regular-grid heightfield with exact ray casting, used for the terrain and
+// for the material pile (whose cells the bucket digs away).
+//
+// Heights live on vertices: vertex (i, j) is at (x0 + i*cell, y0 + j*cell),
+// i < nx, j < ny, row-major with i fastest. The surface inside a cell is the
+// bilinear patch through its four corners, so along a ray it is a quadratic
+// in t and each cell is intersected exactly (no marching error). A coarse
+// grid of tiles (kTile x kTile cells) keeps each tile's highest vertex; a
+// ray skips whole tiles whose top it passes above, which is what makes
+// grazing lidar rays over gentle terrain cheap; super-tiles of 8 x 8 tiles
+// do the same at 32 m for camera rays running out towards the horizon.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/geometry.h"
+
+namespace sensvla::sim {
+
+class Heightfield {
+ public:
+  static constexpr int kTile = 8;   // cells per tile side
+  static constexpr int kSuper = 8;  // tiles per super-tile side (32 m of 0.5 m terrain)
+
+  Heightfield() = default;
+  Heightfield(double x0, double y0, double cell, int nx, int ny, float fill = 0.f);
+
+  double x0() const { return x0_; }
+  double y0() const { return y0_; }
+  double cell() const { return cell_; }
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  double x1() const { return x0_ + (nx_ - 1) * cell_; }
+  double y1() const { return y0_ + (ny_ - 1) * cell_; }
+  bool empty() const { return nx_ < 2 || ny_ < 2; }
+
+  float at(int i, int j) const { return h_[static_cast<size_t>(j) * nx_ + i]; }
+  void set(int i, int j, float h) { h_[static_cast<size_t>(j) * nx_ + i] = h; }
+  // Recomputes tile maxima after set(); the whole grid, or the tiles
+  // touching the vertex box [i0, i1] x [j0, j1].
+  void update_tiles();
+  void update_tiles(int i0, int j0, int i1, int j1);
+  double max_height() const { return max_; }
+
+  // Bilinear height at (x, y); positions outside the grid take the nearest edge value.
+  double height(double x, double y) const;
+  // Gradient (dh/dx, dh/dy) of the bilinear surface at (x, y).
+  void gradient(double x, double y, double* dhdx, double* dhdy) const;
+
+  // First intersection of o + t d (t in [t_min, t_max]) with the surface
+  // over the grid's footprint; fills *t and the unit surface normal.
+  bool raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
+
+ private:
+  bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, double ta, double tb, double* t, Vec3* normal) const;
+
+  double x0_ = 0, y0_ = 0, cell_ = 1;
+  int nx_ = 0, ny_ = 0;
+  bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t, Vec3* normal) const;
+  int tx_ = 0, ty_ = 0;  // tiles along x and y
+  int sx_ = 0, sy_ = 0;  // super-tiles
+  std::vector<float> h_;
+  std::vector<float> tile_max_;
+  std::vector<float> super_max_;
+  double max_ = 0;
+};
+
+}  // namespace sensvla::sim

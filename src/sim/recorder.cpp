@@ -1,0 +1,57 @@
+// MCAP output of a simulated sequence (see recorder.h).
+#include "sim/recorder.h"
+
+namespace sensvla::sim {
+namespace {
+
+struct TopicInfo {
+  const char* name;
+  const char* type;
+};
+constexpr TopicInfo kTopics[kTopicCount] = {
+    {"/sensors/lidar_front/points", "sensor_msgs/msg/PointCloud2"},
+    {"/sensors/lidar_rear/points", "sensor_msgs/msg/PointCloud2"},
+    {"/sensors/camera_front/image/compressed", "sensor_msgs/msg/CompressedImage"},
+    {"/sensors/camera_rear/image/compressed", "sensor_msgs/msg/CompressedImage"},
+    {"/sensors/camera_front/camera_info", "sensor_msgs/msg/CameraInfo"},
+    {"/sensors/camera_rear/camera_info", "sensor_msgs/msg/CameraInfo"},
+    {"/sensors/imu_front", "sensor_msgs/msg/Imu"},
+    {"/sensors/imu_rear", "sensor_msgs/msg/Imu"},
+    {"/sensors/imu_cab", "sensor_msgs/msg/Imu"},
+    {"/vehicle/odom", "nav_msgs/msg/Odometry"},
+    {"/vehicle/joints", "sensor_msgs/msg/JointState"},
+    {"/vehicle/command", "sensvla_msgs/msg/LoaderCommand"},
+    {"/tf_static", "tf2_msgs/msg/TFMessage"},
+    {"/task/prompt", "std_msgs/msg/String"},
+    {"/ground_truth/bev", "sensor_msgs/msg/Image"},
+};
+
+}  // namespace
+
+const char* topic_name(int topic) { return kTopics[topic].name; }
+const char* topic_type(int topic) { return kTopics[topic].type; }
+
+Recorder::Recorder(const std::string& path, io::WriterOptions options) : writer_(path, options) {
+  for (int t = 0; t < kTopicCount; ++t) channels_[t] = io::add_ros2_channel(writer_, kTopics[t].name, kTopics[t].type);
+}
+
+void Recorder::flush(uint64_t up_to_ns) {
+  while (!queue_.empty() && std::get<0>(queue_.begin()->first) <= up_to_ns) {
+    auto node = queue_.extract(queue_.begin());
+    const uint64_t log_ns = std::get<0>(node.key());
+    const Pending& p = node.mapped();
+    writer_.write_message(channels_[p.topic], log_ns, log_ns, p.data.data(), p.data.size());
+    ++written_;
+  }
+}
+
+void Recorder::write_metadata(const std::string& name, const std::map<std::string, std::string>& values) {
+  writer_.write_metadata({name, io::StringMap(values.begin(), values.end())});
+}
+
+void Recorder::close() {
+  flush(UINT64_MAX);
+  writer_.close();
+}
+
+}  // namespace sensvla::sim

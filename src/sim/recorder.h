@@ -1,0 +1,67 @@
+// Writes one simulated sequence as MCAP with the topics and types of SPEC §2.
+// Messages are queued by log time (acquisition stamp + transport latency)
+// and written in log-time order once no earlier message can still arrive,
+// like a recorder on the machine would; outages, missing calibration and
+// dropped messages are applied here, so the sensor models never know.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "io/mcap_writer.h"
+#include "io/ros_messages.h"
+
+namespace sensvla::sim {
+
+// Topics of SPEC §2, in channel order.
+enum Topic : int {
+  kLidarFront, kLidarRear, kCameraFront, kCameraRear, kInfoFront, kInfoRear,
+  kImuFront, kImuRear, kImuCab, kOdom, kJoints, kCommand, kTfStatic, kPrompt, kBev, kTopicCount
+};
+const char* topic_name(int topic);
+const char* topic_type(int topic);
+
+struct Outage {
+  int topic = -1;
+  uint64_t start_ns = 0, end_ns = 0;  // stamps in [start, end) are not recorded
+};
+
+class Recorder {
+ public:
+  Recorder(const std::string& path, io::WriterOptions options);
+  void set_outage(Outage o) { outage_ = o; }
+  // Queues an encoded message; stamp is the header stamp (acquisition time).
+  template <class T>
+  void add(int topic, uint64_t stamp_ns, uint64_t log_ns, const T& message) {
+    if (outage_.topic == topic && stamp_ns >= outage_.start_ns && stamp_ns < outage_.end_ns) {
+      ++suppressed_;
+      return;
+    }
+    queue_.emplace(std::make_tuple(log_ns, order_++), Pending{topic, io::encode(message)});
+  }
+  // Writes every queued message with log time <= up_to_ns.
+  void flush(uint64_t up_to_ns);
+  void write_metadata(const std::string& name, const std::map<std::string, std::string>& values);
+  void close();
+
+  uint64_t messages() const { return written_; }
+  uint64_t suppressed() const { return suppressed_; }
+  uint64_t bytes() const { return writer_.bytes_written(); }
+
+ private:
+  struct Pending {
+    int topic;
+    std::vector<uint8_t> data;
+  };
+  io::McapWriter writer_;
+  uint16_t channels_[kTopicCount];
+  std::map<std::tuple<uint64_t, uint64_t>, Pending> queue_;
+  uint64_t order_ = 0, written_ = 0, suppressed_ = 0;
+  Outage outage_;
+};
+
+}  // namespace sensvla::sim

@@ -1,0 +1,73 @@
+// Sensor models: spinning lidar, ray-cast RGB camera, IMU.
+//
+// Lidar points are reported the way a real spinning unit reports them: in
+// the sensor frame *at each firing's own time* (no motion compensation),
+// with t = seconds since the sweep start (the header stamp), so the machine
+// moving during the 100 ms sweep shows in the data and t lets a consumer
+// undo it. Columns fire counter-clockwise from the sensor's +x axis.
+//
+// Cameras use the ROS optical frame (z forward, x right, y down) and the
+// pinhole model of their CameraInfo: pixel (u, v) with integer coordinates
+// at pixel centres, u = fx * x / z + cx, cx = (width - 1) / 2.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "sim/presets.h"
+#include "sim/rng.h"
+#include "sim/world.h"
+
+namespace sensvla::sim {
+
+// base_link <- sensor for a lidar/IMU mount (x forward, z up).
+Pose mount_pose(const Mount& m);
+// base_link <- optical frame for a camera mount.
+Pose camera_mount_pose(const Mount& m);
+
+struct LidarPoint {
+  float x, y, z;      // sensor frame at firing time, m
+  float intensity;    // 0..255
+  float t;            // s since the sweep start
+  uint16_t ring;      // 0 = lowest beam
+};
+
+// One sweep starting at the pose pose_at(0); pose_at(dt) is world <- sensor
+// dt seconds into the sweep.
+void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<Pose(double)>& pose_at,
+                 int segment_hint, Rng& rng, std::vector<LidarPoint>* out);
+// Beam elevation of channel `ring` (rad) and azimuth of `column` (rad).
+double lidar_elevation(const LidarSpec& spec, int ring);
+double lidar_azimuth(const LidarSpec& spec, int column);
+
+struct Intrinsics {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+};
+Intrinsics camera_intrinsics(const CameraSpec& spec);
+
+// A light source: headlights underground (the sun lights surface scenes).
+struct Spot {
+  Vec3 position, direction;  // world frame, direction unit
+  double cos_half = 0.7;     // cone half-angle cosine
+  double power = 60;         // irradiance at 1 m on axis (relative units)
+};
+
+// Renders (height, width, 3) 8-bit RGB into *rgb.
+void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
+                   const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb);
+
+struct ImuBias {
+  Vec3 accel, gyro;
+  static ImuBias draw(const ImuSpec& spec, Rng& rng);
+};
+struct ImuReading {
+  Vec3 accel;  // specific force in the IMU frame (reads +9.81 z at rest), m/s^2
+  Vec3 gyro;   // angular rate in the IMU frame, rad/s
+};
+// From three world poses of the IMU h seconds apart (ending at time t).
+ImuReading imu_read(const ImuSpec& spec, const Pose& p0, const Pose& p1, const Pose& p2, double h, double speed,
+                    double t, const ImuBias& bias, Rng& rng);
+
+}  // namespace sensvla::sim

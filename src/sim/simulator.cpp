@@ -1,0 +1,560 @@
+// The sequence loop. Time advances in 1 ms physics steps; every sensor is a
+// stream with a nominal period, its own clock jitter, latency and drops;
+// acquisitions land on the 1 ms grid, so a message's header stamp is
+// exactly the time of the state it was measured from. A lidar sweep is
+// computed when it ends (its points need the machine poses over the whole
+// 100 ms), stamped with its start.
+#include "sim/simulator.h"
+
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <atomic>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "core/error.h"
+#include "io/image_codec.h"
+#include "io/pointcloud.h"
+#include "sim/operator.h"
+#include "sim/recorder.h"
+#include "sim/sensors.h"
+
+namespace sensvla::sim {
+namespace {
+
+constexpr uint64_t kMs = 1000000;
+constexpr int kRing = 256;  // ms of pose history kept (a sweep needs 100)
+
+// Stage times are CPU time of the simulating thread, so that they stay
+// meaningful on a loaded machine and with --jobs.
+struct CpuClock {
+  using time_point = double;
+  static double now() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+  }
+};
+double seconds_since(double t0) { return CpuClock::now() - t0; }
+
+struct Snapshot {
+  Pose base, front;
+  MachineState state;
+};
+
+// Acquisition times of one stream on the 1 ms grid.
+struct StreamClock {
+  double period_ms = 10;
+  StreamTiming timing;
+  Rng rng;
+  int64_t k = 0, next_ms = 0, last_ms = -1;
+
+  void advance() {
+    const double jitter = timing.jitter_ms > 0 ? clamp(timing.jitter_ms * rng.normal(), -period_ms / 3, period_ms / 3) : 0;
+    next_ms = std::max(last_ms + 1, static_cast<int64_t>(std::llround(k * period_ms + jitter)));
+    last_ms = next_ms;
+    ++k;
+  }
+  uint64_t latency_ns() { return static_cast<uint64_t>(timing.latency_ms * (0.5 + rng.uniform()) * 1000) * 1000; }
+  bool dropped(double scale) { return timing.drop > 0 && rng.chance(timing.drop * scale); }
+};
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+io::msg::Header header(uint64_t ns, const std::string& frame) { return {io::time_from_ns(ns), frame}; }
+
+io::msg::Transform to_transform(const Pose& p) {
+  const Quat q = to_quat(p.R);
+  return {{p.t.x, p.t.y, p.t.z}, {q.x, q.y, q.z, q.w}};
+}
+
+}  // namespace
+
+Scenario scenario_for(const SimOptions& o, int index) {
+  if (o.scenario == "loading") return Scenario::Loading;
+  if (o.scenario == "driving") return Scenario::Driving;
+  Rng rng(o.seed, static_cast<uint64_t>(index), "scenario");
+  return rng.chance(0.5) ? Scenario::Loading : Scenario::Driving;
+}
+
+std::string sequence_file_name(int index, Scenario scenario) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "seq_%05d_%s.mcap", index, scenario_name(scenario));
+  return buf;
+}
+
+void validate(const SimOptions& o) {
+  if (o.scenario != "loading" && o.scenario != "driving" && o.scenario != "mixed")
+    throw_bad_input("--scenario: expected loading, driving or mixed, got '" + o.scenario + "'");
+  if (!(o.duration_s >= 1 && o.duration_s <= 3600))
+    throw_bad_input("--duration: expected 1..3600 seconds, got " + fmt("%g", o.duration_s));
+  if (!o.force_outage.empty()) {
+    bool known = false;
+    for (int t = 0; t < kTopicCount; ++t) known |= o.force_outage == topic_name(t);
+    if (!known) throw_bad_input("outage topic: '" + o.force_outage + "' is not a recorded topic");
+  }
+}
+
+class SequenceRun {
+ public:
+  SequenceRun(const SimOptions& o, int index, const std::string& path);
+  SequenceResult run();
+
+ private:
+  void setup_faults();
+  void setup_streams();
+  const Snapshot& at(int64_t ms) const { return ring_[static_cast<size_t>(std::max<int64_t>(ms, 0) % kRing)]; }
+  uint64_t ns(int64_t ms) const { return result_.start_ns + static_cast<uint64_t>(ms) * kMs; }
+  void control_tick(int64_t ms);
+  void handle_events(int64_t ms);
+  void record_static();
+  void record_lidar(int which, int64_t start_ms);
+  void record_bev(int64_t start_ms);
+  void record_camera(int which, int64_t ms);
+  void record_imu(int which, int64_t ms);
+  void record_state(int topic, int64_t ms);
+  std::vector<Spot> lights(const Snapshot& s) const;
+  void check_collision();
+  template <class T>
+  void emit(int topic, StreamClock& clock, uint64_t stamp, uint64_t ready_ns, const T& m) {
+    const uint64_t log = ready_ns + clock.latency_ns();
+    if (clock.dropped(opts_.drop_scale)) {
+      ++result_.dropped;
+      return;
+    }
+    recorder_.add(topic, stamp, log, m);
+  }
+
+  const SimOptions& opts_;
+  const Preset& preset_;
+  int index_;
+  SequenceResult result_;
+  Scene scene_;
+  Machine machine_;
+  Operator operator_;
+  Recorder recorder_;
+  std::vector<Snapshot> ring_;
+  Command command_;
+  std::string prompt_;
+  StreamClock clocks_[kTopicCount];
+  Rng lidar_rng_[2], camera_rng_[2], imu_rng_[3];
+  ImuBias imu_bias_[3];
+  std::string missing_tf_, missing_info_;
+  std::vector<LidarPoint> points_;
+  std::vector<uint8_t> pixels_;
+};
+
+SequenceRun::SequenceRun(const SimOptions& o, int index, const std::string& path)
+    : opts_(o),
+      preset_(o.preset),
+      index_(index),
+      scene_([&] {
+        Rng rng(o.seed, index, "scene");
+        return make_scene(scenario_for(o, index), rng, o.duration_s);
+      }()),
+      operator_(scene_, [&] {
+        Rng rng(o.seed, index, "style");
+        return OperatorStyle::draw(rng);
+      }(), Rng(o.seed, index, "operator")),
+      recorder_(path, io::WriterOptions{}),
+      ring_(kRing) {
+  result_.index = index, result_.path = path, result_.scenario = scenario_name(scene_.scenario);
+  // Recording start: a whole second in 2020-2029 from the seed, never the wall clock.
+  result_.start_ns = (1577836800ull + stream_seed(o.seed, index, "start") % 315360000ull) * 1000000000ull;
+  MachineState& s = machine_.state();
+  s.x = scene_.start_x, s.y = scene_.start_y, s.yaw = scene_.start_yaw;
+  s.boom = -0.3, s.bucket = 0.3;
+  machine_.step(Command{}, 0.0, &scene_.world);
+  for (int i = 0; i < 2; ++i) {
+    lidar_rng_[i] = Rng(o.seed, index, i ? "lidar_rear" : "lidar_front");
+    camera_rng_[i] = Rng(o.seed, index, i ? "camera_rear" : "camera_front");
+  }
+  const char* imu_names[3] = {"imu_front", "imu_rear", "imu_cab"};
+  for (int i = 0; i < 3; ++i) {
+    imu_rng_[i] = Rng(o.seed, index, imu_names[i]);
+    Rng bias_rng(o.seed, index, std::string(imu_names[i]) + "_bias");
+    imu_bias_[i] = ImuBias::draw(preset_.imu, bias_rng);
+  }
+  setup_faults();
+  setup_streams();
+}
+
+void SequenceRun::setup_faults() {
+  Rng rng(opts_.seed, index_, "faults");
+  const FaultSpec& f = preset_.faults;
+  Outage outage;
+  if (opts_.faults && rng.chance(f.outage_share)) {
+    const int candidates[] = {kLidarFront, kLidarRear, kCameraFront, kCameraRear, kImuFront, kImuRear, kImuCab};
+    outage.topic = candidates[rng.integer(0, 6)];
+    const double start = rng.uniform(0.15, 0.7) * opts_.duration_s;
+    outage.start_ns = ns(std::llround(start * 1000));
+    outage.end_ns = ns(std::llround((start + rng.uniform(f.outage_min_s, f.outage_max_s)) * 1000));
+  }
+  std::string missing;
+  if (opts_.faults && rng.chance(f.missing_calibration_share)) {
+    const char* options[] = {"tf:lidar_front", "tf:lidar_rear", "tf:camera_front", "tf:camera_rear",
+                             "camera_info:camera_front", "camera_info:camera_rear"};
+    missing = options[rng.integer(0, 5)];
+  }
+  if (!opts_.force_outage.empty()) {
+    for (int t = 0; t < kTopicCount; ++t)
+      if (opts_.force_outage == topic_name(t)) outage.topic = t;
+    outage.start_ns = ns(std::llround(opts_.outage_start_s * 1000));
+    outage.end_ns = ns(std::llround(opts_.outage_end_s * 1000));
+  }
+  if (!opts_.force_missing_calibration.empty()) missing = opts_.force_missing_calibration;
+  if (outage.topic >= 0) {
+    recorder_.set_outage(outage);
+    result_.outage = std::string(topic_name(outage.topic)) + "@" +
+                     fmt("%.3f", (outage.start_ns - result_.start_ns) * 1e-9) + "-" +
+                     fmt("%.3f", (outage.end_ns - result_.start_ns) * 1e-9);
+  }
+  result_.missing_calibration = missing;
+  if (missing.rfind("tf:", 0) == 0) missing_tf_ = missing.substr(3);
+  if (missing.rfind("camera_info:", 0) == 0) missing_info_ = missing.substr(12);
+}
+
+void SequenceRun::setup_streams() {
+  const bool timing = opts_.faults && preset_.faults.timing;
+  auto init = [&](int topic, double hz, StreamTiming t) {
+    if (!timing) t.jitter_ms = 0, t.drop = 0;
+    clocks_[topic].period_ms = 1000.0 / hz;
+    clocks_[topic].timing = t;
+    clocks_[topic].rng = Rng(opts_.seed, index_, std::string("clock:") + topic_name(topic));
+    clocks_[topic].advance();
+  };
+  init(kLidarFront, preset_.lidar_front.rate_hz, preset_.lidar_timing);
+  init(kLidarRear, preset_.lidar_rear.rate_hz, preset_.lidar_timing);
+  init(kCameraFront, preset_.camera_front.rate_hz, preset_.camera_timing);
+  init(kCameraRear, preset_.camera_rear.rate_hz, preset_.camera_timing);
+  init(kInfoFront, preset_.camera_info_hz, preset_.state_timing);
+  init(kInfoRear, preset_.camera_info_hz, preset_.state_timing);
+  for (int t : {kImuFront, kImuRear, kImuCab}) init(t, preset_.imu.rate_hz, preset_.imu_timing);
+  init(kOdom, preset_.odom_hz, preset_.state_timing);
+  init(kJoints, preset_.joints_hz, preset_.state_timing);
+  // Commands define the control tick: on the 40 ms grid, only latency and drops.
+  StreamTiming cmd = preset_.state_timing;
+  cmd.jitter_ms = 0;
+  init(kCommand, preset_.control_hz, cmd);
+  init(kPrompt, 1.0, cmd);
+  init(kTfStatic, 1.0, cmd);
+  clocks_[kPrompt].timing.drop = clocks_[kTfStatic].timing.drop = 0;  // latched topics are never lost
+  init(kBev, preset_.lidar_front.rate_hz, StreamTiming{0, 0, 0});
+}
+
+
+SequenceResult SequenceRun::run() {
+  using clock = CpuClock;
+  const int64_t total_ms = std::llround(opts_.duration_s * 1000);
+  ring_[0] = {machine_.base_pose(), machine_.front_pose(), machine_.state()};
+  record_static();
+  for (int64_t ms = 0; ms <= total_ms; ++ms) {
+    handle_events(ms);
+    auto t0 = clock::now();
+    if (ms % 40 == 0) control_tick(ms);
+    machine_.step(command_, 0.001, &scene_.world);
+    ring_[(ms + 1) % kRing] = {machine_.base_pose(), machine_.front_pose(), machine_.state()};
+    result_.times.world += seconds_since(t0);
+    if (ms % 100 == 0) {
+      t0 = clock::now();
+      recorder_.flush(ns(ms) > 200 * kMs ? ns(ms) - 200 * kMs : 0);  // no message arrives later than 200 ms
+      result_.times.recording += seconds_since(t0);
+    }
+  }
+  auto t0 = clock::now();
+  std::map<std::string, std::string> meta = {
+      {"scenario", result_.scenario},
+      {"seed", std::to_string(opts_.seed)},
+      {"simulator", kSimulatorVersion},
+      {"preset", preset_.name},
+      {"sequence", std::to_string(index_)},
+      {"duration_s", fmt("%.3f", opts_.duration_s)},
+      {"start_time_ns", std::to_string(result_.start_ns)},
+      {"outage", result_.outage.empty() ? "none" : result_.outage},
+      {"missing_calibration", result_.missing_calibration.empty() ? "none" : result_.missing_calibration},
+      {"dump_target", scene_.scenario == Scenario::Loading ? scene_.world.dump_name : "none"},
+  };
+  result_.loading_cycles = operator_.cycles();
+  result_.dumped_m3 = machine_.state().dumped_on_target;
+  result_.tunnel_progress_m = operator_.progress();
+  result_.tunnel_length_m = scene_.world.tunnel.length();
+  meta["outcome"] = scene_.scenario == Scenario::Loading
+                        ? "cycles=" + std::to_string(result_.loading_cycles) + " dumped_m3=" + fmt("%.2f", result_.dumped_m3)
+                        : "progress_m=" + fmt("%.1f", result_.tunnel_progress_m) + " of " + fmt("%.1f", result_.tunnel_length_m);
+  recorder_.write_metadata("sensvla", meta);
+  recorder_.close();
+  result_.times.recording += seconds_since(t0);
+  result_.messages = recorder_.messages();
+  result_.suppressed = recorder_.suppressed();
+  result_.bytes = recorder_.bytes();
+  result_.sim_seconds = opts_.duration_s;
+  return result_;
+}
+
+void SequenceRun::control_tick(int64_t ms) {
+  command_ = operator_.act(machine_, scene_.world, ms * 1e-3, 0.04);
+  machine_.interact(scene_.world, 0.04);
+  check_collision();
+  auto t0 = CpuClock::now();
+  io::msg::LoaderCommand c;
+  c.header = header(ns(ms), "base_link");
+  c.vx = command_.vx, c.articulation = command_.articulation;
+  c.boom_rate = command_.boom_rate, c.bucket_rate = command_.bucket_rate;
+  emit(kCommand, clocks_[kCommand], ns(ms), ns(ms), c);
+  if (operator_.prompt() != prompt_) {
+    prompt_ = operator_.prompt();
+    emit(kPrompt, clocks_[kPrompt], ns(ms), ns(ms), io::msg::String{prompt_});
+  }
+  result_.times.recording += seconds_since(t0);
+}
+
+void SequenceRun::check_collision() {
+  const World& w = scene_.world;
+  for (const auto& c : machine_.footprint()) {
+    if (w.underground) {
+      result_.collision |= !w.tunnel.inside(c[0], c[1], 0);
+      continue;
+    }
+    double ground, top;
+    Material cls;
+    w.classify(c[0], c[1], -1, &ground, &top, &cls);
+    result_.collision |= cls == Material::DumpTarget || cls == Material::Rock || cls == Material::Wall;
+  }
+}
+
+void SequenceRun::handle_events(int64_t ms) {
+  using clock = CpuClock;
+  for (int which = 0; which < 2; ++which) {
+    StreamClock& c = clocks_[which ? kLidarRear : kLidarFront];
+    const int64_t sweep_ms = std::llround(1000.0 / preset_.lidar_front.rate_hz);
+    if (ms == c.next_ms + sweep_ms) {
+      record_lidar(which, c.next_ms);
+      if (which == 0 && opts_.write_bev) record_bev(c.next_ms);
+      c.advance();
+    }
+  }
+  for (int which = 0; which < 2; ++which) {
+    StreamClock& c = clocks_[which ? kCameraRear : kCameraFront];
+    if (ms == c.next_ms) record_camera(which, ms), c.advance();
+  }
+  auto t0 = clock::now();
+  for (int which = 0; which < 3; ++which) {
+    StreamClock& c = clocks_[kImuFront + which];
+    if (ms == c.next_ms) record_imu(which, ms), c.advance();
+  }
+  for (int topic : {kOdom, kJoints, kInfoFront, kInfoRear}) {
+    if (ms == clocks_[topic].next_ms) record_state(topic, ms), clocks_[topic].advance();
+  }
+  result_.times.recording += seconds_since(t0);
+}
+
+void SequenceRun::record_static() {
+  io::msg::TFMessage tf;
+  auto add = [&](const std::string& frame, const Pose& p) {
+    if (frame == missing_tf_) return;
+    tf.transforms.push_back({header(ns(0), "base_link"), frame, to_transform(p)});
+  };
+  add("lidar_front", mount_pose(preset_.lidar_front.mount));
+  add("lidar_rear", mount_pose(preset_.lidar_rear.mount));
+  add("camera_front", camera_mount_pose(preset_.camera_front.mount));
+  add("camera_rear", camera_mount_pose(preset_.camera_rear.mount));
+  add("imu_front", mount_pose(preset_.imu_front));  // at articulation 0; see docs/sim.md
+  add("imu_rear", mount_pose(preset_.imu_rear));
+  add("imu_cab", mount_pose(preset_.imu_cab));
+  recorder_.add(kTfStatic, ns(0), ns(0), tf);
+}
+
+void SequenceRun::record_lidar(int which, int64_t start_ms) {
+  const LidarSpec& spec = which ? preset_.lidar_rear : preset_.lidar_front;
+  const Pose mount = mount_pose(spec.mount);
+  auto pose_at = [&](double dt) {
+    const double ms = start_ms + dt * 1000;
+    const int64_t a = static_cast<int64_t>(std::floor(ms));
+    return lerp(at(a).base, at(a + 1).base, ms - a) * mount;
+  };
+  auto t0 = CpuClock::now();
+  lidar_sweep(spec, scene_.world, pose_at, 0, lidar_rng_[which], &points_);
+  result_.times.lidar += seconds_since(t0);
+  t0 = CpuClock::now();
+  io::msg::PointCloud2 cloud = io::make_point_cloud(
+      {{"x"}, {"y"}, {"z"}, {"intensity"}, {"t"}, {"ring", io::msg::PointField::UINT16}},
+      static_cast<uint32_t>(points_.size()));
+  cloud.header = header(ns(start_ms), which ? "lidar_rear" : "lidar_front");
+  for (size_t i = 0; i < points_.size(); ++i) {
+    uint8_t* dst = cloud.data.data() + i * cloud.point_step;
+    std::memcpy(dst, &points_[i].x, 5 * sizeof(float));
+    std::memcpy(dst + 20, &points_[i].ring, sizeof(uint16_t));
+  }
+  const uint64_t end = ns(start_ms) + static_cast<uint64_t>(1e9 / spec.rate_hz);
+  emit(which ? kLidarRear : kLidarFront, clocks_[which ? kLidarRear : kLidarFront], ns(start_ms), end, cloud);
+  result_.times.recording += seconds_since(t0);
+}
+
+
+// BEV ground truth (docs/sim.md): 32FC3, row = y cell, column = x cell of
+// the lidar_front frame at the sweep stamp; channels ground height (z in
+// lidar_front), occupancy (0/1: something > 0.3 m above the bare ground),
+// class id (Material).
+void SequenceRun::record_bev(int64_t start_ms) {
+  auto t0 = CpuClock::now();
+  const BevSpec& b = preset_.bev;
+  const int nx = static_cast<int>(std::lround((b.x_max - b.x_min) / b.resolution));
+  const int ny = static_cast<int>(std::lround((b.y_max - b.y_min) / b.resolution));
+  const Pose world_from_lidar = at(start_ms).base * mount_pose(preset_.lidar_front.mount);
+  const Pose lidar_from_world = world_from_lidar.inverse();
+  io::msg::Image img;
+  img.header = header(ns(start_ms), "lidar_front");
+  img.height = static_cast<uint32_t>(ny), img.width = static_cast<uint32_t>(nx);
+  img.encoding = "32FC3", img.step = static_cast<uint32_t>(nx * 12);
+  img.data.resize(static_cast<size_t>(ny) * img.step);
+  float* out = reinterpret_cast<float*>(img.data.data());
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix, out += 3) {
+      const Vec3 p = world_from_lidar.apply({b.x_min + (ix + 0.5) * b.resolution, b.y_min + (iy + 0.5) * b.resolution, 0});
+      double ground, top;
+      Material cls;
+      scene_.world.classify(p.x, p.y, -1, &ground, &top, &cls);
+      out[0] = static_cast<float>(lidar_from_world.apply({p.x, p.y, ground}).z);
+      out[1] = top - ground > 0.3 ? 1.f : 0.f;
+      out[2] = static_cast<float>(static_cast<int>(cls));
+    }
+  }
+  result_.times.bev += seconds_since(t0);
+  t0 = CpuClock::now();
+  emit(kBev, clocks_[kBev], ns(start_ms), ns(start_ms), img);
+  result_.times.recording += seconds_since(t0);
+}
+
+// Headlights and work lights on the cab, dim reversing lights at the rear
+// (underground the rear view is much darker than the front).
+std::vector<Spot> SequenceRun::lights(const Snapshot& s) const {
+  if (!scene_.world.underground) return {};
+  std::vector<Spot> out;
+  const Vec3 fwd = s.base.rotate(normalized({1, 0, -0.15})), back = s.base.rotate(normalized({-1, 0, -0.2}));
+  for (double side : {-0.8, 0.8}) {
+    out.push_back({s.base.apply({0.0, side, 3.1}), fwd, std::cos(0.75), 90});
+    out.push_back({s.front.apply({1.8, side * 1.2, 2.0}), s.front.rotate(normalized({1, 0, -0.1})), std::cos(0.6), 50});
+    out.push_back({s.base.apply({-3.3, side, 2.2}), back, std::cos(0.6), 10});
+  }
+  return out;
+}
+
+void SequenceRun::record_camera(int which, int64_t ms) {
+  auto t0 = CpuClock::now();
+  CameraSpec spec = which ? preset_.camera_rear : preset_.camera_front;
+  if (scene_.world.underground) spec.gain *= 2.5;  // auto-gain in the dark, with its noise
+  const Snapshot& s = at(ms);
+  render_camera(spec, s.base * camera_mount_pose(spec.mount), scene_.world, lights(s), 0, camera_rng_[which], &pixels_);
+  io::msg::CompressedImage img;
+  img.header = header(ns(ms), which ? "camera_rear" : "camera_front");
+  img.format = "jpeg";
+  img.data = io::encode_jpeg(pixels_.data(), spec.width, spec.height, spec.jpeg_quality);
+  result_.times.cameras += seconds_since(t0);
+  t0 = CpuClock::now();
+  emit(which ? kCameraRear : kCameraFront, clocks_[which ? kCameraRear : kCameraFront], ns(ms), ns(ms), img);
+  result_.times.recording += seconds_since(t0);
+}
+
+void SequenceRun::record_imu(int which, int64_t ms) {
+  const Mount& m = which == 0 ? preset_.imu_front : which == 1 ? preset_.imu_rear : preset_.imu_cab;
+  const Pose mount = mount_pose(m);
+  auto pose = [&](int64_t t) { return (which == 0 ? at(t).front : at(t).base) * mount; };
+  const int64_t h = 10;  // ms: second differences over the IMU period, not the 1 ms step
+  const ImuReading r = imu_read(preset_.imu, pose(ms - 2 * h), pose(ms - h), pose(ms), h * 1e-3,
+                                at(ms).state.speed, ms * 1e-3, imu_bias_[which], imu_rng_[which]);
+  static const char* frames[3] = {"imu_front", "imu_rear", "imu_cab"};
+  io::msg::Imu imu;
+  imu.header = header(ns(ms), frames[which]);
+  imu.orientation_covariance[0] = -1;  // no orientation estimate
+  imu.angular_velocity = {r.gyro.x, r.gyro.y, r.gyro.z};
+  imu.linear_acceleration = {r.accel.x, r.accel.y, r.accel.z};
+  for (int i = 0; i < 3; ++i) {
+    imu.angular_velocity_covariance[i * 4] = preset_.imu.gyro_noise * preset_.imu.gyro_noise;
+    imu.linear_acceleration_covariance[i * 4] = preset_.imu.accel_noise * preset_.imu.accel_noise;
+  }
+  emit(kImuFront + which, clocks_[kImuFront + which], ns(ms), ns(ms), imu);
+}
+
+void SequenceRun::record_state(int topic, int64_t ms) {
+  const Snapshot& s = at(ms);
+  if (topic == kOdom) {
+    io::msg::Odometry o;
+    o.header = header(ns(ms), "odom");
+    o.child_frame_id = "base_link";
+    const Quat q = to_quat(s.base.R);
+    o.pose.pose = {{s.base.t.x, s.base.t.y, s.base.t.z}, {q.x, q.y, q.z, q.w}};
+    o.twist.twist.linear = {s.state.speed, s.state.lateral, 0};
+    o.twist.twist.angular = {0, 0, s.state.yaw_rate};
+    for (int i = 0; i < 6; ++i) o.pose.covariance[i * 7] = 1e-4, o.twist.covariance[i * 7] = 1e-4;
+    emit(kOdom, clocks_[kOdom], ns(ms), ns(ms), o);
+  } else if (topic == kJoints) {
+    io::msg::JointState j;
+    j.header = header(ns(ms), "base_link");
+    j.name = {"articulation", "boom", "bucket"};
+    j.position = {s.state.articulation, s.state.boom, s.state.bucket};
+    j.velocity = {s.state.articulation_rate, s.state.boom_rate, s.state.bucket_rate};
+    emit(kJoints, clocks_[kJoints], ns(ms), ns(ms), j);
+  } else {
+    const int which = topic == kInfoRear;
+    const std::string camera = which ? "camera_rear" : "camera_front";
+    if (camera == missing_info_) return;
+    const Intrinsics k = camera_intrinsics(which ? preset_.camera_rear : preset_.camera_front);
+    io::msg::CameraInfo info;
+    info.header = header(ns(ms), camera);
+    info.width = static_cast<uint32_t>(k.width), info.height = static_cast<uint32_t>(k.height);
+    info.distortion_model = "plumb_bob";
+    info.d = {0, 0, 0, 0, 0};
+    info.k = {k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1};
+    info.r = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    info.p = {k.fx, 0, k.cx, 0, 0, k.fy, k.cy, 0, 0, 0, 1, 0};
+    emit(topic, clocks_[topic], ns(ms), ns(ms), info);
+  }
+}
+
+SequenceResult simulate_sequence(const SimOptions& options, int index, const std::string& path) {
+  validate(options);
+  SequenceRun run(options, index, path);
+  return run.run();
+}
+
+std::vector<SequenceResult> simulate_dataset(const SimOptions& options, const std::string& out_dir, int count,
+                                             int jobs, const std::function<void(double)>& progress) {
+  validate(options);
+  if (count < 1) throw_bad_input("--sequences: expected >= 1, got " + std::to_string(count));
+  if (jobs < 1) throw_bad_input("--jobs: expected >= 1, got " + std::to_string(jobs));
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir))
+    throw_bad_input(out_dir + ": cannot create the output directory (" + ec.message() + ")");
+  std::vector<SequenceResult> results(count);
+  std::vector<std::exception_ptr> errors(count);
+  std::atomic<int> next{0};
+  std::mutex mutex;
+  auto worker = [&] {
+    for (int i; (i = next.fetch_add(1)) < count;) {
+      try {
+        const std::string path = out_dir + "/" + sequence_file_name(i, scenario_for(options, i));
+        results[i] = simulate_sequence(options, i, path);
+        std::lock_guard<std::mutex> lock(mutex);
+        if (progress) progress(options.duration_s);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min(jobs, count); ++j) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return results;
+}
+
+}  // namespace sensvla::sim

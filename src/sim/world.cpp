@@ -1,0 +1,255 @@
+// World geometry: primitive intersections, the tunnel walk, the static BEV
+// layer and digging. See world.h for the frames and the scene kinds.
+#include "sim/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sensvla::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kCullMargin = 1.5;  // m: a lidar origin moves up to ~0.6 m during a sweep
+
+// atan2 to ~1e-3 rad, enough to pick an azimuth bin (bins are 1.4 deg and
+// objects are registered one bin wider on each side).
+inline double fast_atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double a = std::min(ax, ay) / std::max(ax, ay);
+  const double s = a * a;
+  double r = ((-0.0464964749 * s + 0.15931422) * s - 0.327622764) * s * a + a;
+  if (ay > ax) r = M_PI_2 - r;
+  if (x < 0) r = M_PI - r;
+  return y < 0 ? -r : r;
+}
+inline int azimuth_bin(double a) {
+  int b = static_cast<int>((a + M_PI) * (RayContext::kBins / (2 * M_PI)));
+  return std::clamp(b, 0, RayContext::kBins - 1);
+}
+
+}  // namespace
+
+const char* material_name(Material m) {
+  switch (m) {
+    case Material::None: return "none";
+    case Material::Ground: return "ground";
+    case Material::Pile: return "pile";
+    case Material::Wall: return "wall";
+    case Material::DumpTarget: return "dump_target";
+    case Material::Rock: return "rock";
+  }
+  return "?";
+}
+
+double reflectivity(Material m) {
+  switch (m) {
+    case Material::Ground: return 0.30;
+    case Material::Pile: return 0.40;
+    case Material::Wall: return 0.22;
+    case Material::DumpTarget: return 0.75;  // painted steel
+    case Material::Rock: return 0.35;
+    default: return 0.0;
+  }
+}
+
+bool ray_box(const Box& b, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) {
+  const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+  const Vec3 p = o - b.centre;
+  const double lo[3] = {c * p.x + s * p.y, -s * p.x + c * p.y, p.z};
+  const double ld[3] = {c * d.x + s * d.y, -s * d.x + c * d.y, d.z};
+  const double half[3] = {b.half.x, b.half.y, b.half.z};
+  double t0 = t_min, t1 = t_max;
+  int axis = -1;
+  double sign = 0;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(ld[k]) < 1e-15) {
+      if (std::abs(lo[k]) > half[k]) return false;
+      continue;
+    }
+    double a = (-half[k] - lo[k]) / ld[k], e = (half[k] - lo[k]) / ld[k];
+    const double face = ld[k] > 0 ? -1.0 : 1.0;  // the face entered
+    if (a > e) std::swap(a, e);
+    if (a > t0) t0 = a, axis = k, sign = face;
+    t1 = std::min(t1, e);
+    if (t0 > t1) return false;
+  }
+  if (axis < 0) return false;  // origin inside the box
+  Vec3 n_local{axis == 0 ? sign : 0, axis == 1 ? sign : 0, axis == 2 ? sign : 0};
+  hit->t = t0;
+  hit->normal = {c * n_local.x - s * n_local.y, s * n_local.x + c * n_local.y, n_local.z};
+  hit->material = b.material;
+  return true;
+}
+
+bool ray_sphere(const Sphere& sp, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) {
+  const Vec3 oc = o - sp.centre;
+  const double a = dot(d, d), b = dot(oc, d), c = dot(oc, oc) - sp.radius * sp.radius;
+  const double disc = b * b - a * c;
+  if (disc < 0) return false;
+  const double t = (-b - std::sqrt(disc)) / a;
+  if (t < t_min || t > t_max) return false;
+  hit->t = t;
+  hit->normal = (1.0 / sp.radius) * (o + t * d - sp.centre);
+  hit->material = sp.material;
+  return true;
+}
+
+bool ray_cylinder(const Cylinder& cy, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) {
+  const double px = o.x - cy.x, py = o.y - cy.y;
+  double best = kInf;
+  Vec3 normal;
+  const double a = d.x * d.x + d.y * d.y;
+  if (a > 1e-18) {
+    const double b = px * d.x + py * d.y, c = px * px + py * py - cy.radius * cy.radius;
+    const double disc = b * b - a * c;
+    if (disc >= 0) {
+      const double t = (-b - std::sqrt(disc)) / a;
+      const double z = o.z + t * d.z;
+      if (t >= t_min && t <= t_max && z >= cy.z0 && z <= cy.z1) {
+        best = t;
+        normal = {(px + t * d.x) / cy.radius, (py + t * d.y) / cy.radius, 0};
+      }
+    }
+  }
+  if (d.z < 0 && o.z > cy.z1) {  // top cap
+    const double t = (cy.z1 - o.z) / d.z;
+    const double x = px + t * d.x, y = py + t * d.y;
+    if (t >= t_min && t <= t_max && t < best && x * x + y * y <= cy.radius * cy.radius) best = t, normal = {0, 0, 1};
+  }
+  if (best == kInf) return false;
+  hit->t = best;
+  hit->normal = normal;
+  hit->material = cy.material;
+  return true;
+}
+
+void World::finalize() {
+  if (!terrain.empty()) terrain.update_tiles();
+  if (!pile.empty()) pile.update_tiles();
+  rasterise_layer();
+}
+
+double World::ground_height(double x, double y) const { return terrain.empty() ? 0.0 : terrain.height(x, y); }
+
+double World::pile_material(double x, double y) const {
+  if (pile.empty() || x < pile.x0() || y < pile.y0() || x > pile.x1() || y > pile.y1()) return 0;
+  return std::max(0.0, pile.height(x, y) - ground_height(x, y));
+}
+
+double World::surface_height(double x, double y) const { return ground_height(x, y) + pile_material(x, y); }
+
+void World::classify(double x, double y, int /*segment_hint*/, double* ground, double* top, Material* cls) const {
+  *ground = ground_height(x, y);
+  const double m = pile_material(x, y);
+  *top = *ground + m;
+  *cls = m > 0.05 ? Material::Pile : Material::Ground;
+  const int i = static_cast<int>(std::floor((x - layer_x0) / layer_cell));
+  const int j = static_cast<int>(std::floor((y - layer_y0) / layer_cell));
+  if (i < 0 || j < 0 || i >= layer_nx || j >= layer_ny) {
+    if (underground) *cls = Material::Wall, *top = *ground + 5;  // solid rock around the tunnel
+    return;
+  }
+  const size_t k = static_cast<size_t>(j) * layer_nx + i;
+  if (layer_class[k] != 0 && layer_top[k] > *top) {
+    *top = layer_top[k];
+    *cls = static_cast<Material>(layer_class[k]);
+  }
+}
+
+void World::bound_object(size_t index, Vec3* centre, double* radius) const {
+  if (index < boxes.size()) {
+    *centre = boxes[index].centre, *radius = norm(boxes[index].half);
+    return;
+  }
+  index -= boxes.size();
+  if (index < spheres.size()) {
+    *centre = spheres[index].centre, *radius = spheres[index].radius;
+    return;
+  }
+  const Cylinder& c = cylinders[index - spheres.size()];
+  *centre = {c.x, c.y, 0.5 * (c.z0 + c.z1)};
+  *radius = std::hypot(c.radius, 0.5 * (c.z1 - c.z0));
+}
+
+bool World::raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  if (index < boxes.size()) return ray_box(boxes[index], o, d, 0, t_max, hit);
+  index -= boxes.size();
+  if (index < spheres.size()) return ray_sphere(spheres[index], o, d, 0, t_max, hit);
+  return ray_cylinder(cylinders[index - spheres.size()], o, d, 0, t_max, hit);
+}
+
+RayContext World::prepare(const Vec3& origin, double range, int segment_hint) const {
+  RayContext ctx;
+  ctx.origin = origin;
+  if (underground) ctx.segment = tunnel.locate(origin.x, origin.y, segment_hint);
+  for (size_t i = 0; i < object_count(); ++i) {
+    Vec3 c;
+    double r;
+    bound_object(i, &c, &r);
+    r += kCullMargin;
+    const double dist = std::hypot(c.x - origin.x, c.y - origin.y);
+    if (dist - r > range) continue;
+    int b0 = 0, b1 = RayContext::kBins - 1;
+    if (dist > r) {
+      const double az = std::atan2(c.y - origin.y, c.x - origin.x), half = std::asin(r / dist);
+      b0 = azimuth_bin(az - half) - 1, b1 = azimuth_bin(az + half) + 1;
+      if (az - half < -M_PI) b0 = azimuth_bin(az - half + 2 * M_PI) - 1 - RayContext::kBins;
+      if (az + half > M_PI) b1 = azimuth_bin(az + half - 2 * M_PI) + 1 + RayContext::kBins;
+    }
+    for (int b = b0; b <= b1; ++b) {
+      ctx.bins[(b + 2 * RayContext::kBins) % RayContext::kBins].push_back(static_cast<uint16_t>(i));
+    }
+  }
+  for (auto& bin : ctx.bins) {  // a wrapped range may register an object twice
+    std::sort(bin.begin(), bin.end());
+    bin.erase(std::unique(bin.begin(), bin.end()), bin.end());
+  }
+  return ctx;
+}
+
+bool World::raycast_static(const Vec3& o, const Vec3& d, double t_max, int segment, Hit* hit) const {
+  bool found = false;
+  double t;
+  Vec3 n;
+  if (!terrain.empty() && terrain.raycast(o, d, 0, t_max, &t, &n)) {
+    *hit = {t, n, Material::Ground}, t_max = t, found = true;
+  }
+  if (!pile.empty() && pile.raycast(o, d, 0, t_max, &t, &n)) {
+    const Vec3 p = o + t * d;
+    *hit = {t, n, pile_material(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
+    t_max = t, found = true;
+  }
+  if (underground && segment >= 0) {
+    Hit h;
+    if (tunnel.raycast(o, d, segment, t_max, &h)) *hit = h, found = true;
+  }
+  return found;
+}
+
+bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  bool found = raycast_static(o, d, t_max, ctx.segment, hit);
+  if (found) t_max = hit->t;
+  if (std::abs(d.x) + std::abs(d.y) < 1e-9) {
+    for (size_t i = 0; i < object_count(); ++i) {
+      if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
+    }
+    return found;
+  }
+  for (uint16_t i : ctx.bins[azimuth_bin(fast_atan2(d.y, d.x))]) {
+    if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
+  }
+  return found;
+}
+
+bool World::raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  const int segment = underground ? tunnel.locate(o.x, o.y, 0) : -1;
+  bool found = raycast_static(o, d, t_max, segment, hit);
+  if (found) t_max = hit->t;
+  for (size_t i = 0; i < object_count(); ++i) {
+    if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
+  }
+  return found;
+}
+
+}  // namespace sensvla::sim

@@ -1,0 +1,172 @@
+// The simulated world: terrain or tunnel, a diggable material pile, dump
+// targets, rocks, posts; ray casting against all of it for the lidars and
+// cameras, and per-cell queries (height, class) for the BEV ground truth.
+//
+// Coordinates are the world frame, which is also the `odom` frame of the
+// recording (z up, metres). Two kinds of scene share this class:
+//  - surface: a terrain heightfield with sun and sky, a pile, dump targets,
+//    berms (part of the terrain) and rocks;
+//  - underground: a tunnel whose centreline is a polyline sampled from a
+//    random spline; walls, floor (z = 0) and an arched ceiling are computed
+//    in each segment's own (s along, u left, z) coordinates, so a ray walks
+//    from segment to segment through the mitred joints; side galleries
+//    (junctions) are boxes entered through an opening in a wall.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim/geometry.h"
+#include "sim/heightfield.h"
+
+namespace sensvla::sim {
+
+// Surface class; also the class id written into /ground_truth/bev.
+enum class Material : uint8_t { None = 0, Ground = 1, Pile = 2, Wall = 3, DumpTarget = 4, Rock = 5 };
+const char* material_name(Material m);
+// Lidar reflectivity in [0, 1] of each class (drives intensity).
+double reflectivity(Material m);
+
+struct Hit {
+  double t = 0;
+  Vec3 normal;  // unit, facing the ray
+  Material material = Material::None;
+};
+
+// Solid box rotated by `yaw` about z, resting at its centre position.
+struct Box {
+  Vec3 centre;
+  double yaw = 0;
+  Vec3 half;  // half extents along its own axes
+  Material material = Material::DumpTarget;
+};
+struct Sphere {
+  Vec3 centre;
+  double radius = 1;
+  Material material = Material::Rock;
+};
+// Vertical cylinder from z0 to z1.
+struct Cylinder {
+  double x = 0, y = 0, radius = 0.3, z0 = 0, z1 = 3;
+  Material material = Material::DumpTarget;
+};
+
+// Exact first intersections (t in [t_min, t_max]); the tests hold them
+// against hand-solved geometry.
+bool ray_box(const Box& b, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
+bool ray_sphere(const Sphere& s, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
+bool ray_cylinder(const Cylinder& c, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
+
+struct TunnelSegment {
+  double ax = 0, ay = 0;   // start vertex
+  double ex = 1, ey = 0;   // unit direction; left normal is (-ey, ex)
+  double length = 0;
+  double s_start = 0;      // arc length of the start vertex along the centreline
+  double half_width = 3, height = 5;
+  double arch = 0.05;      // ceiling z = height - arch * u^2
+  double max_ = 1, may = 0;  // mitre normal at the start (points forward)
+  double mbx = 1, mby = 0;    // mitre normal at the end
+  int branch = -1;            // side gallery opening in this segment's wall
+};
+struct TunnelBranch {
+  int segment = 0;
+  int side = 1;                     // +1 left wall, -1 right wall
+  double s0 = 0, s1 = 0;            // opening, as centreline arc length
+  double ox = 0, oy = 0;            // mouth centre on the wall line
+  double ex = 0, ey = 0;            // into the gallery
+  double length = 10, half_width = 2.5, height = 4;
+};
+
+class Tunnel {
+ public:
+  // Builds segments from centreline vertices (x, y) with per-vertex widths
+  // and heights (one per segment); mitre normals bisect adjacent directions.
+  void build(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& half_widths,
+             const std::vector<double>& heights, double arch);
+  // A side gallery opening in the wall of `segment` (centred on it), `width` wide.
+  void add_branch(int segment, int side, double width, double length, double height);
+
+  const std::vector<TunnelSegment>& segments() const { return segments_; }
+  const std::vector<TunnelBranch>& branches() const { return branches_; }
+  double length() const;
+  // Segment holding (x, y) between its mitre planes, searched outwards from
+  // `hint`; -1 when outside every segment's slab.
+  int locate(double x, double y, int hint) const;
+  // Centreline coordinates: arc length s and signed lateral offset u (left +).
+  void to_centreline(double x, double y, int segment, double* s, double* u) const;
+  // Point on the centreline at arc length s, with the unit tangent.
+  void at_arclength(double s, double* x, double* y, double* tx, double* ty) const;
+  // Inside the drivable corridor of the main tunnel (|u| < half width).
+  bool inside(double x, double y, int hint, double margin = 0) const;
+
+  bool raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
+
+ private:
+  bool raycast_branch(const TunnelBranch& b, const Vec3& o, const Vec3& d, double t_in, double t_max, Hit* hit) const;
+  std::vector<TunnelSegment> segments_;
+  std::vector<TunnelBranch> branches_;
+};
+
+// Per-frame acceleration: objects binned by azimuth as seen from an origin,
+// so each ray tests only the few objects in its direction.
+struct RayContext {
+  static constexpr int kBins = 256;
+  Vec3 origin;
+  int segment = -1;  // tunnel segment of the origin
+  std::array<std::vector<uint16_t>, kBins> bins;
+};
+
+struct World {
+  bool underground = false;
+  Heightfield terrain;     // surface scenes; empty underground (floor z = 0)
+  Heightfield pile;        // absolute heights (terrain + material); empty if none
+  double pile_repose = 0.65;  // rad, angle of repose of the material
+  Tunnel tunnel;
+  std::vector<Box> boxes;
+  std::vector<Sphere> spheres;
+  std::vector<Cylinder> cylinders;
+  Vec3 sun_dir{0.4, 0.3, 0.8};  // unit, towards the sun (surface scenes)
+  double dust = 0.002;          // extinction per metre for the cameras
+  std::string dump_name = "hopper";
+
+  // Static BEV layer: per 0.2 m cell the class and top height of everything
+  // that does not change (objects, tunnel walls); built by finalize().
+  double layer_x0 = 0, layer_y0 = 0, layer_cell = 0.2;
+  int layer_nx = 0, layer_ny = 0;
+  std::vector<uint8_t> layer_class;
+  std::vector<float> layer_top;
+
+  // Call once after the scene is assembled.
+  void finalize();
+
+  // Height of the ground the wheels stand on (terrain or floor, plus pile).
+  double surface_height(double x, double y) const;
+  // Bare ground (no pile).
+  double ground_height(double x, double y) const;
+  double pile_material(double x, double y) const;  // pile thickness at (x, y), m
+
+  // Per-cell BEV query: bare ground height, top height, class.
+  void classify(double x, double y, int segment_hint, double* ground, double* top, Material* cls) const;
+
+  RayContext prepare(const Vec3& origin, double range, int segment_hint) const;
+  bool raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  // Without a context: tests every object (reference path for the tests).
+  bool raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+
+  // Shaves pile material above z = cut_z inside the rectangle centred at
+  // (cx, cy) with the given yaw and half sizes, removing at most max_volume
+  // (m^3); returns the volume removed.
+  double dig(double cx, double cy, double yaw, double half_len, double half_width, double cut_z, double max_volume);
+
+ private:
+  bool raycast_static(const Vec3& o, const Vec3& d, double t_max, int segment, Hit* hit) const;
+  bool raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  size_t object_count() const { return boxes.size() + spheres.size() + cylinders.size(); }
+  void bound_object(size_t index, Vec3* centre, double* radius) const;
+  void rasterise_layer();
+};
+
+}  // namespace sensvla::sim

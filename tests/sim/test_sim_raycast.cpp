@@ -1,0 +1,192 @@
+// Ray casting against hand-solved geometry: the heightfield on a tilted
+// plane (which its bilinear cells reproduce exactly) and on random relief
+// against brute-force marching; boxes, spheres, cylinders and tunnel walls
+// in closed form; the culled per-frame path against testing every object;
+// lidar sweeps whose range error is the configured noise and nothing else.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/rng.h"
+#include "sim/scene.h"
+#include "sim/sensors.h"
+#include "sim_test_util.h"
+
+namespace sensvla::sim {
+namespace {
+
+Vec3 random_dir(Rng& rng, double zmin, double zmax) {
+  const double z = rng.uniform(zmin, zmax), a = rng.uniform(-M_PI, M_PI), r = std::sqrt(1 - z * z);
+  return {r * std::cos(a), r * std::sin(a), z};
+}
+
+TEST(SimRaycast, HeightfieldTiltedPlaneIsExact) {
+  // z = 0.05 x - 0.03 y + 1 on every vertex.
+  Heightfield h(-50, -40, 0.5, 201, 161);
+  for (int j = 0; j < h.ny(); ++j)
+    for (int i = 0; i < h.nx(); ++i) {
+      const double x = h.x0() + i * h.cell(), y = h.y0() + j * h.cell();
+      h.set(i, j, static_cast<float>(0.05 * x - 0.03 * y + 1));
+    }
+  h.update_tiles();
+  const Vec3 n = normalized({-0.05, 0.03, 1});
+  Rng rng(3);
+  int hits = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Vec3 o{rng.uniform(-20, 20), rng.uniform(-15, 15), rng.uniform(4, 8)};
+    const Vec3 d = random_dir(rng, -0.9, -0.02);
+    // Analytic: n . (o + t d - p0) = 0 with p0 = (0, 0, 1).
+    const double t_ref = -dot(n, o - Vec3{0, 0, 1}) / dot(n, d);
+    const Vec3 p = o + t_ref * d;
+    const bool inside = p.x > h.x0() && p.x < h.x1() && p.y > h.y0() && p.y < h.y1();
+    double t;
+    Vec3 normal;
+    const bool hit = h.raycast(o, d, 0, 500, &t, &normal);
+    ASSERT_EQ(hit, inside) << k;
+    if (!hit) continue;
+    ++hits;
+    // float storage of the vertex heights: ~1e-6 relative.
+    EXPECT_NEAR(t, t_ref, 1e-4 * std::max(1.0, t_ref)) << k;
+    EXPECT_NEAR(dot(normal, n), 1.0, 1e-6);
+  }
+  EXPECT_GT(hits, 1500);
+}
+
+TEST(SimRaycast, HeightfieldMatchesBruteForceMarching) {
+  Rng rng(11);
+  Scene scene = make_loading_scene(rng);
+  const World& w = scene.world;
+  for (int k = 0; k < 400; ++k) {
+    const Vec3 o{rng.uniform(-10, 30), rng.uniform(-15, 15), w.surface_height(0, 0) + rng.uniform(2, 5)};
+    const Vec3 d = random_dir(rng, -0.5, 0.05);
+    double t;
+    Vec3 n;
+    bool hit = w.terrain.raycast(o, d, 0, 120, &t, &n);
+    double tp;
+    if (!w.pile.empty() && w.pile.raycast(o, d, 0, hit ? t : 120, &tp, &n)) t = tp, hit = true;
+    // Reference: march in 1 cm steps until below the surface.
+    double ref = -1;
+    for (double s = 0; s < 120; s += 0.01) {
+      const Vec3 p = o + s * d;
+      if (p.z <= w.surface_height(p.x, p.y)) {
+        ref = s;
+        break;
+      }
+    }
+    ASSERT_EQ(hit, ref >= 0) << k;
+    if (hit) {
+      EXPECT_NEAR(t, ref, 0.011) << k;
+    }
+  }
+}
+
+TEST(SimRaycast, PrimitivesInClosedForm) {
+  Hit h;
+  // Sphere of radius 2 at (10, 0, 0), ray along +x from the origin: t = 8.
+  ASSERT_TRUE(ray_sphere({{10, 0, 0}, 2, Material::Rock}, {0, 0, 0}, {1, 0, 0}, 0, 100, &h));
+  EXPECT_NEAR(h.t, 8, 1e-12);
+  EXPECT_NEAR(h.normal.x, -1, 1e-12);
+  // Box rotated 90 deg: half extents (1, 3, 1) become 3 along x.
+  ASSERT_TRUE(ray_box({{10, 0, 1}, M_PI / 2, {1, 3, 1}}, {0, 0, 1}, {1, 0, 0}, 0, 100, &h));
+  EXPECT_NEAR(h.t, 7, 1e-9);
+  EXPECT_NEAR(h.normal.x, -1, 1e-9);
+  // Vertical cylinder r = 0.5 at (5, 1): a ray along x at y = 1.3 hits at x = 5 - sqrt(0.25 - 0.09).
+  ASSERT_TRUE(ray_cylinder({5, 1, 0.5, 0, 3}, {0, 1.3, 1}, {1, 0, 0}, 0, 100, &h));
+  EXPECT_NEAR(h.t, 5 - std::sqrt(0.16), 1e-12);
+  EXPECT_FALSE(ray_cylinder({5, 1, 0.5, 0, 3}, {0, 1.3, 3.5}, {1, 0, 0}, 0, 100, &h));  // above it
+  ASSERT_TRUE(ray_cylinder({5, 1, 0.5, 0, 3}, {5, 1, 10}, {0, 0, -1}, 0, 100, &h));      // onto the cap
+  EXPECT_NEAR(h.t, 7, 1e-12);
+}
+
+TEST(SimRaycast, StraightTunnelWallsFloorAndArch) {
+  Tunnel t;
+  t.build({0, 50, 100}, {0, 0, 0}, {3, 3}, {5, 5}, 0.2);
+  Hit h;
+  // Sideways at z = 1: the left wall u = 3.
+  ASSERT_TRUE(t.raycast({20, 0, 1}, normalized({0, 1, 0}), 0, 100, &h));
+  EXPECT_NEAR(h.t, 3, 1e-12);
+  EXPECT_EQ(h.material, Material::Wall);
+  // Up from the centreline: the crown z = 5.
+  ASSERT_TRUE(t.raycast({20, 0, 1}, {0, 0, 1}, 0, 100, &h));
+  EXPECT_NEAR(h.t, 4, 1e-12);
+  // 45 deg up and left from (20, 0, 1): z = 1 + s, u = s meets z = 5 - 0.2 u^2
+  // at 0.2 s^2 + s - 4 = 0 -> s = (-1 + sqrt(4.2)) / 0.4, before the wall (s = 3).
+  const double s = (-1 + std::sqrt(4.2)) / 0.4;
+  ASSERT_TRUE(t.raycast({20, 0, 1}, normalized({0, 1, 1}), 0, 100, &h));
+  EXPECT_NEAR(h.t, s * std::sqrt(2.0), 1e-9);
+  // Along the tunnel crossing the joint at x = 50, down to the floor.
+  const Vec3 d = normalized({40, 0, -1});
+  ASSERT_TRUE(t.raycast({20, 0, 1}, d, 0, 100, &h));
+  EXPECT_NEAR(h.t, std::sqrt(40.0 * 40 + 1), 1e-9);
+  EXPECT_EQ(h.material, Material::Ground);
+  // Out through the far portal: no return.
+  EXPECT_FALSE(t.raycast({20, 0, 1}, {1, 0, 0}, 0, 500, &h));
+}
+
+TEST(SimRaycast, CulledPathEqualsTestingEveryObject) {
+  for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
+    Rng rng(5);
+    Scene scene = make_scene(sc, rng, 60);
+    const World& w = scene.world;
+    const Vec3 o{scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y) + 3};
+    const RayContext ctx = w.prepare(o, 200, 0);
+    for (int k = 0; k < 20000; ++k) {
+      const Vec3 d = random_dir(rng, -0.6, 0.4);
+      Hit a, b;
+      const bool ha = w.raycast(ctx, o, d, 200, &a), hb = w.raycast_all(o, d, 200, &b);
+      ASSERT_EQ(ha, hb) << k;
+      if (ha) {
+        ASSERT_NEAR(a.t, b.t, 1e-9) << k;
+        ASSERT_EQ(a.material, b.material);
+      }
+    }
+  }
+}
+
+// Flat ground plus a post: every return of a static lidar against the
+// analytic first intersection of its own beam.
+void check_sweep_noise(double sigma) {
+  World w = testing::flat_world();
+  w.cylinders.push_back({12, 3, 0.8, 0, 4, Material::DumpTarget});
+  w.finalize();
+  LidarSpec spec;
+  spec.range_noise = sigma, spec.dropout = 0;
+  const Pose pose{rot_z(0.3), {0, 0, 2.5}};
+  Rng rng(9);
+  std::vector<LidarPoint> pts;
+  lidar_sweep(spec, w, [&](double) { return pose; }, 0, rng, &pts);
+  ASSERT_GT(pts.size(), 2000u);
+  double sum = 0, sum2 = 0;
+  int on_post = 0;
+  for (const LidarPoint& p : pts) {
+    const double range = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
+    const Vec3 dir_s = (1.0 / range) * Vec3{p.x, p.y, p.z};
+    // The beam direction is exact up to float rounding of the stored point.
+    const double el = lidar_elevation(spec, p.ring);
+    EXPECT_NEAR(dir_s.z, std::sin(el), 1e-5 + 3 * sigma / range);
+    const Vec3 dw = pose.rotate(dir_s), o = pose.t;
+    double ref = dw.z < 0 ? -o.z / dw.z : 1e9;  // ground plane z = 0
+    Hit h;
+    if (ray_cylinder(w.cylinders[0], o, dw, 0, ref, &h)) ref = h.t, ++on_post;
+    const double e = range - ref;
+    sum += e, sum2 += e * e;
+    EXPECT_GE(p.t, 0.f);
+    EXPECT_LT(p.t, 0.1f);
+  }
+  EXPECT_GT(on_post, 20);
+  const double n = static_cast<double>(pts.size()), mean = sum / n, rms = std::sqrt(sum2 / n);
+  if (sigma == 0) {
+    EXPECT_LT(rms, 2e-4);  // float storage only
+  } else {
+    EXPECT_NEAR(mean, 0, 4 * sigma / std::sqrt(n));
+    EXPECT_NEAR(rms, sigma, 0.05 * sigma);
+  }
+}
+
+TEST(SimRaycast, LidarRangeErrorIsConfiguredNoiseOnly) {
+  check_sweep_noise(0.0);
+  check_sweep_noise(0.03);
+}
+
+}  // namespace
+}  // namespace sensvla::sim

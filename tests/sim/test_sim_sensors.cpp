@@ -1,0 +1,114 @@
+// Camera and IMU models against their definitions: a small bright sphere at
+// a known 3-D point appears on the pixel the CameraInfo intrinsics and the
+// mount extrinsics project it to; an IMU at rest reads +g along its up
+// axis (rotated by its tilt), and a known rotation rate reads back.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/presets.h"
+#include "sim/rng.h"
+#include "sim/sensors.h"
+#include "sim_test_util.h"
+
+namespace sensvla::sim {
+namespace {
+
+TEST(SimCamera, KnownPointLandsOnItsProjectedPixel) {
+  CameraSpec spec;
+  spec.width = 160, spec.height = 120, spec.noise = 0;
+  spec.mount = {{-0.4, 0.2, 3.3}, 0.2, 0.15};
+  const Pose base{rot_z(0.7), {3, -2, 0}};
+  const Pose world_from_cam = base * camera_mount_pose(spec.mount);
+  const Intrinsics k = camera_intrinsics(spec);
+  Rng rng(1);
+  for (int trial = 0; trial < 6; ++trial) {
+    // A point in front of the camera, away from the image border.
+    const Vec3 pc{rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(8, 14)};
+    const Vec3 pw = world_from_cam.apply(pc);
+    World sky;  // sky only; the same with the marker: the pixels that differ are its silhouette
+    sky.underground = false;
+    sky.finalize();
+    World w = sky;
+    w.spheres.push_back({pw, 0.3, Material::DumpTarget});
+    w.finalize();
+    std::vector<uint8_t> rgb, empty;
+    render_camera(spec, world_from_cam, w, {}, 0, rng, &rgb);
+    render_camera(spec, world_from_cam, sky, {}, 0, rng, &empty);
+    double su = 0, sv = 0, n = 0;
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        const size_t i = (static_cast<size_t>(v) * k.width + u) * 3;
+        if (rgb[i] != empty[i] || rgb[i + 1] != empty[i + 1] || rgb[i + 2] != empty[i + 2]) su += u, sv += v, n += 1;
+      }
+    ASSERT_GT(n, 0) << trial;
+    // Pinhole projection with the CameraInfo K (pixel centres at integers).
+    const double u_ref = k.fx * pc.x / pc.z + k.cx, v_ref = k.fy * pc.y / pc.z + k.cy;
+    EXPECT_NEAR(su / n, u_ref, 0.35) << trial;  // centroid of a disc ~4 px across
+    EXPECT_NEAR(sv / n, v_ref, 0.35) << trial;
+  }
+}
+
+TEST(SimCamera, IntrinsicsFollowTheFieldOfView) {
+  CameraSpec spec;
+  spec.width = 200, spec.height = 100, spec.hfov_deg = 90;
+  const Intrinsics k = camera_intrinsics(spec);
+  EXPECT_NEAR(k.fx, 100, 1e-9);  // tan(45 deg) = 1
+  EXPECT_NEAR(k.cx, 99.5, 1e-12);
+  EXPECT_NEAR(k.cy, 49.5, 1e-12);
+}
+
+TEST(SimImu, AtRestReadsGravity) {
+  ImuSpec spec;
+  spec.accel_noise = spec.gyro_noise = spec.vibration = 0;
+  const ImuBias zero;
+  Rng rng(2);
+  const Pose level{rot_z(1.1), {4, 5, 0.3}};
+  ImuReading r = imu_read(spec, level, level, level, 0.01, 0, 0.5, zero, rng);
+  EXPECT_NEAR(r.accel.x, 0, 1e-12);
+  EXPECT_NEAR(r.accel.y, 0, 1e-12);
+  EXPECT_NEAR(r.accel.z, 9.80665, 1e-12);
+  EXPECT_NEAR(norm(r.gyro), 0, 1e-12);
+  // Pitched nose-down by 0.2 rad: gravity leans onto -x... specific force +g
+  // in the world is (0, 0, g); in the body it is R^T (0, 0, g).
+  const Pose tilted{rot_ypr(0.3, 0.2, -0.1), {0, 0, 0}};
+  r = imu_read(spec, tilted, tilted, tilted, 0.01, 0, 0.5, zero, rng);
+  const Vec3 ref = tilted.R.transposed() * Vec3{0, 0, 9.80665};
+  EXPECT_NEAR(r.accel.x, ref.x, 1e-12);
+  EXPECT_NEAR(r.accel.y, ref.y, 1e-12);
+  EXPECT_NEAR(r.accel.z, ref.z, 1e-12);
+  EXPECT_NEAR(r.accel.x, -9.80665 * std::sin(0.2), 1e-9);  // nose down: -x reads +g sin(pitch)
+}
+
+TEST(SimImu, NoisyAtRestAveragesToGravityPlusBias) {
+  ImuSpec spec;  // preset noise, bias, vibration
+  Rng rng(4);
+  const ImuBias bias = ImuBias::draw(spec, rng);
+  const Pose level{Mat3{}, {0, 0, 0}};
+  Vec3 mean;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    mean = mean + imu_read(spec, level, level, level, 0.01, 0, i * 0.01 + 0.0037, bias, rng).accel;
+  }
+  mean = (1.0 / n) * mean;
+  const double tol = 4 * spec.accel_noise / std::sqrt(n) + 0.01;  // vibration averages out
+  EXPECT_NEAR(mean.x, bias.accel.x, tol);
+  EXPECT_NEAR(mean.y, bias.accel.y, tol);
+  EXPECT_NEAR(mean.z, 9.80665 + bias.accel.z, tol);
+}
+
+TEST(SimImu, ConstantYawRateAndCentripetalAcceleration) {
+  ImuSpec spec;
+  spec.accel_noise = spec.gyro_noise = spec.vibration = 0;
+  Rng rng(3);
+  // Circle of radius 10 m at 0.3 rad/s, IMU x along the tangent.
+  const double r = 10, w = 0.3, h = 0.01;
+  auto pose = [&](double t) { return Pose{rot_z(w * t + M_PI / 2), {r * std::cos(w * t), r * std::sin(w * t), 0}}; };
+  const ImuReading m = imu_read(spec, pose(1 - 2 * h), pose(1 - h), pose(1), h, 3, 1, ImuBias{}, rng);
+  EXPECT_NEAR(m.gyro.z, w, 1e-6);
+  EXPECT_NEAR(m.accel.y, w * w * r, 2e-3);  // towards the centre = body left
+  EXPECT_NEAR(m.accel.z, 9.80665, 1e-9);
+}
+
+}  // namespace
+}  // namespace sensvla::sim
