@@ -26,6 +26,7 @@ nlohmann::json to_json(const lidar::PillarBenchResult& r, const lidar::PillarBen
   nlohmann::json j = {{"points", r.points},
                       {"pillars", r.pillars},
                       {"ms_median", r.cpu_ms_median},
+                      {"thread_cpu_ms_median", r.cpu_thread_ms_median},
                       {"threads", o.threads},
                       {"repeats", o.repeats},
                       {"config", c.name},
@@ -40,9 +41,11 @@ nlohmann::json to_json(const lidar::PillarBenchResult& r, const lidar::PillarBen
   if (r.reference_ms_median > 0) {
     j["reference_ms_median"] = r.reference_ms_median;
     j["speedup_vs_reference"] = r.reference_ms_median / r.cpu_ms_median;
+    j["reference_thread_cpu_ms_median"] = r.reference_thread_ms_median;
   }
   if (o.encoder) {
     j["encoder_ms_median"] = r.encoder_ms_median;
+    j["encoder_thread_cpu_ms_median"] = r.encoder_thread_ms_median;
     j["tokens_ms_median"] = r.tokens_ms_median;
     j["lidar_path_ms_median"] = r.path_ms_median;
     j["bev_shape"] = {r.bev_channels, r.bev_height, r.bev_width};
@@ -53,7 +56,8 @@ nlohmann::json to_json(const lidar::PillarBenchResult& r, const lidar::PillarBen
 void print_human(const lidar::PillarBenchResult& r, const lidar::PillarBenchOptions& o, const Config& c) {
   std::printf("pillars (%s, %d x %d grid): %lld points -> %lld pillars\n", c.name.c_str(), c.lidar.grid_x(),
               c.lidar.grid_y(), static_cast<long long>(r.points), static_cast<long long>(r.pillars));
-  std::printf("  cpu fast path, %d thread(s): %.3f ms median\n", o.threads, r.cpu_ms_median);
+  std::printf("  cpu fast path, %d thread(s): %.3f ms median (calling thread's CPU time %.3f ms)\n", o.threads,
+              r.cpu_ms_median, r.cpu_thread_ms_median);
   std::printf("  tensor-op path (%s):        %.3f ms median\n", o.device.c_str(), r.tensor_ms_median);
   if (r.reference_ms_median > 0) {
     std::printf("  naive reference:            %.3f ms median (fast path %.1fx faster)\n", r.reference_ms_median,

@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
                 static_cast<long long>(r.pillars));
     std::printf("  pillarise: fast path %.3f ms, tensor path %.3f ms, naive reference %.3f ms (%.1fx)\n",
                 r.cpu_ms_median, r.tensor_ms_median, r.reference_ms_median, r.reference_ms_median / r.cpu_ms_median);
+    std::printf("  thread CPU time: fast path %.3f ms, naive reference %.3f ms (%.1fx), encoder %.2f ms\n",
+                r.cpu_thread_ms_median, r.reference_thread_ms_median,
+                r.reference_thread_ms_median / r.cpu_thread_ms_median, r.encoder_thread_ms_median);
     std::printf("  encoder -> B [%lld, %lld, %lld]: %.2f ms; BEV tokens %.2f ms; whole path %.2f ms\n",
                 static_cast<long long>(r.bev_channels), static_cast<long long>(r.bev_height),
                 static_cast<long long>(r.bev_width), r.encoder_ms_median, r.tokens_ms_median, r.path_ms_median);

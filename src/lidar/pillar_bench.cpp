@@ -7,6 +7,8 @@
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
+#include <time.h>
+
 #include <algorithm>
 #include <vector>
 
@@ -20,24 +22,40 @@
 namespace sensvla::lidar {
 namespace {
 
+// CPU time of the calling thread: on one thread (where at::parallel_for
+// runs inline) the cost of the work itself, whatever else the machine runs.
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 struct Timer {
   bool cuda;
   const std::function<void()>& tick;
+  double last_thread_cpu_ms = 0;  // median thread CPU time of the last median_ms call
 
   template <class F>
   double median_ms(int repeats, F&& run) {
     run();  // warm-up: allocator, caches, lazy initialisation
     sync();
-    std::vector<double> ms;
+    std::vector<double> ms, cpu;
     for (int r = 0; r < repeats; ++r) {
       Stopwatch watch;
+      double cpu_start = thread_cpu_ms();
       run();
       sync();
       ms.push_back(watch.millis());
+      cpu.push_back(thread_cpu_ms() - cpu_start);
       if (tick) tick();
     }
-    std::sort(ms.begin(), ms.end());
-    return ms[ms.size() / 2];
+    last_thread_cpu_ms = median(cpu);
+    return median(ms);
   }
   void sync() const {
     if (cuda) torch::cuda::synchronize();
@@ -67,6 +85,7 @@ void bench_model(const Config& config, const PillarBenchOptions& o, Pillariser& 
   auto pillars = pillariser.run(points);
   torch::Tensor bev;
   r.encoder_ms_median = timer.median_ms(o.repeats, [&] { bev = encoder->forward(pillars); });
+  r.encoder_thread_ms_median = timer.last_thread_cpu_ms;
   r.tokens_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(bev); });
   r.path_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(encoder->forward(pillariser.run(points))); });
   r.bev_channels = bev.size(1);
@@ -95,6 +114,7 @@ PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOption
   Timer cpu_timer{false, tick};
   Pillars pillars;
   r.cpu_ms_median = cpu_timer.median_ms(o.repeats, [&] { pillars = pillariser.run_cpu(cloud); });
+  r.cpu_thread_ms_median = cpu_timer.last_thread_cpu_ms;
   r.pillars = pillars.coords.size(0);
   r.stats = pillars.stats;
   Timer device_timer{device.is_cuda(), tick};
@@ -102,6 +122,7 @@ PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOption
   r.tensor_ms_median = device_timer.median_ms(o.repeats, [&] { pillariser.run_tensor(on_device); });
   if (o.reference) {
     r.reference_ms_median = cpu_timer.median_ms(3, [&] { pillarise_reference(pillariser.grid(), cloud); });
+    r.reference_thread_ms_median = cpu_timer.last_thread_cpu_ms;
   }
   if (o.encoder) bench_model(config, o, pillariser, cloud, device_timer, r);
   at::set_num_threads(threads_before);

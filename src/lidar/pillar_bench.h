@@ -28,6 +28,9 @@ struct PillarBenchResult {
   int64_t points = 0, pillars = 0;
   PillarStats stats;
   double cpu_ms_median = 0;
+  // Thread CPU time of the calling thread: the load-independent cost when
+  // threads == 1 (a busy machine stretches wall time, not this).
+  double cpu_thread_ms_median = 0, reference_thread_ms_median = 0, encoder_thread_ms_median = 0;
   double tensor_ms_median = 0;   // on options.device
   double reference_ms_median = 0;  // 0 when not measured
   double encoder_ms_median = 0, tokens_ms_median = 0, path_ms_median = 0;  // 0 when not measured

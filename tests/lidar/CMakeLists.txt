@@ -6,3 +6,7 @@ sensvla_test(test_lidar_bev_tokens TORCH SOURCES test_bev_tokens.cpp DEPS sensvl
 sensvla_test(test_lidar_bev_cache TORCH SOURCES test_bev_cache.cpp DEPS sensvla_lidar LABELS unit)
 sensvla_test(test_lidar_gpu TORCH SOURCES test_gpu.cpp DEPS sensvla_lidar LABELS gpu)
 sensvla_test(test_lidar_bev_pretrain TORCH SOURCES test_bev_pretrain.cpp DEPS sensvla_lidar LABELS unit)
+if(TARGET sensvla)
+  sensvla_test(test_lidar_cli SOURCES test_lidar_cli.cpp DEPS nlohmann_json::nlohmann_json LABELS unit)
+  add_dependencies(test_lidar_cli sensvla)
+endif()
