@@ -11,4 +11,4 @@ sensvla_library(sensvla_policy TORCH
     checkpoint.cpp
     policy.cpp
     benchmark.cpp
-  DEPS sensvla_core sensvla_text sensvla_vlm)
+  DEPS sensvla_core sensvla_text sensvla_vlm sensvla_lidar)

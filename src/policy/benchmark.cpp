@@ -15,6 +15,8 @@
 
 #include "core/error.h"
 #include "core/progress.h"
+#include "lidar/encoder.h"
+#include "lidar/encoder_io.h"
 #include "policy/policy_impl.h"
 #include "vlm/image_preprocess.h"
 #include "vlm/random_checkpoint.h"
@@ -145,7 +147,13 @@ Policy make_policy(const PolicyBenchOptions& o, const ScratchDir& scratch, Confi
   torch::Device device(o.device);
   SaveOptions save;
   {
-    auto model = build_policy_model(*config, kind, device);
+    std::string bev_dir;
+    if (kind == ModelKind::SensVLA) {  // a random frozen encoder for the config's grid
+      bev_dir = scratch.path + "/bev";
+      lidar::PointPillarsEncoder encoder(config->lidar);
+      lidar::save_encoder(*encoder, *config, bev_dir);
+    }
+    auto model = build_policy_model(*config, kind, device, "", bev_dir);
     NormStats stats;  // identity statistics: the benchmark measures time, not units
     for (auto* c : {&stats.state, &stats.action}) {
       const int n = c == &stats.state ? kStateDim : kActionDim;

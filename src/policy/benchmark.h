@@ -5,7 +5,8 @@
 // back through Policy::load: the same path a trained checkpoint takes).
 //
 // Input: two RGB views (default 384×384), a 24-word prompt, state and
-// history, a cloud of `points` points (sensvla only). Stages: preprocess,
+// history, a cloud of `points` points uniform over the lidar grid (sensvla
+// only; a random frozen PointPillars encoder is written beside the VLM). Stages: preprocess,
 // vit, decoder, history, bev, expert (solve, prepared keys/values),
 // postprocess. The VLM runs as one forward inside act; `vit` is measured by
 // running the vision tower alone on the same pixels right after, and

@@ -82,7 +82,14 @@ void save_policy_checkpoint(PolicyModel& model, const NormStats& stats, const st
   j["model"] = model_kind_name(model->kind);
   j["config"] = nlohmann::json::parse(config_to_json(model->config));
   j["norm_stats"] = norm_stats_to_json(stats);
-  if (model->kind == ModelKind::SensVLA) j["bev_encoder"] = options.bev_encoder_dir;
+  if (model->kind == ModelKind::SensVLA) {
+    // The model's own directory is recorded absolute: it was resolved against
+    // the working directory, not against DIR.
+    j["bev_encoder"] = options.bev_encoder_dir.empty() ? fs::absolute(model->bev_encoder_dir).string()
+                                                       : options.bev_encoder_dir;
+    if (j["bev_encoder"].get<std::string>().empty())
+      throw_internal("save_policy_checkpoint: sensvla model without a BEV encoder directory");
+  }
   write_file_atomic((fs::path(dir) / kStateFile).string(), j.dump(2) + "\n");
 }
 
@@ -115,7 +122,7 @@ int64_t load_policy_weights(PolicyModel& model, const std::string& path, bool pr
 }
 
 PolicyModel load_policy_model(const PolicyState& state, const torch::Device& device) {
-  auto model = build_policy_model(state.config, state.kind, device, state.vlm_dir);
+  auto model = build_policy_model(state.config, state.kind, device, state.vlm_dir, state.bev_encoder_dir);
   load_policy_weights(model, (fs::path(state.dir) / kWeightsFile).string(), true);
   return model;
 }

@@ -50,7 +50,7 @@ PolicyState read_policy_state(const std::string& dir);
 
 struct SaveOptions {
   std::vector<std::pair<std::string, torch::Tensor>> ema;  // optional EMA, names as policy_parameters()
-  std::string bev_encoder_dir;                             // recorded for sensvla models
+  std::string bev_encoder_dir;  // recorded for sensvla models; default: the model's own
   nlohmann::json extra = nlohmann::json::object();         // merged into state.json (trainer state)
 };
 

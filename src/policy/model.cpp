@@ -7,6 +7,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "lidar/encoder_io.h"
 #include "vlm/lora.h"
 
 namespace sensvla::policy {
@@ -81,7 +82,24 @@ torch::Tensor token_mask(const torch::Tensor& present, int64_t b, int64_t t, con
 }
 }  // namespace
 
-PolicyModelImpl::PolicyModelImpl(const Config& c, ModelKind kind_, vlm::Qwen3VL vlm_) : config(c), kind(kind_) {
+namespace {
+// The BEV encoder was trained on one grid; the policy's config must be it.
+void check_lidar_grid(const LidarConfig& policy, const LidarConfig& encoder) {
+  Config a, b;
+  a.lidar = policy;
+  b.lidar = encoder;
+  if (config_to_json(a) != config_to_json(b)) {
+    throw_bad_input("config: section 'lidar' differs from the BEV encoder's own config.json (grid x " +
+                    std::to_string(policy.x_min) + ".." + std::to_string(policy.x_max) + " vs " +
+                    std::to_string(encoder.x_min) + ".." + std::to_string(encoder.x_max) +
+                    "): expected the grid the encoder was trained on");
+  }
+}
+}  // namespace
+
+PolicyModelImpl::PolicyModelImpl(const Config& c, ModelKind kind_, vlm::Qwen3VL vlm_,
+                                 lidar::PointPillarsEncoder bev_encoder_)
+    : config(c), kind(kind_) {
   vlm = register_module("vlm", std::move(vlm_));
   vlm::apply_lora(*vlm, vlm::lora_spec_from_config(c.vlm, vlm->n_layers()));
   const int64_t w = c.expert.width;
@@ -93,9 +111,45 @@ PolicyModelImpl::PolicyModelImpl(const Config& c, ModelKind kind_, vlm::Qwen3VL 
   context_proj->to(device);
   history->to(device);
   expert->to(device);
+  if (kind == ModelKind::SensVLA) {
+    if (!bev_encoder_) throw_bad_input("model 'sensvla': no BEV encoder given (state.json key 'bev_encoder')");
+    check_lidar_grid(c.lidar, bev_encoder_->config());
+    bev_encoder = register_module("bev_encoder", std::move(bev_encoder_));
+    bev_encoder->to(device);
+    bev_encoder->freeze();
+    pillariser = std::make_shared<lidar::Pillariser>(c.lidar);
+    bev_tokenizer =
+        register_module("bev_tokenizer", lidar::BevTokenizer(bev_encoder->shape(), c.bev, w, c.expert.heads));
+    bev_tokenizer->to(device);
+  }
 }
 
 ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimers* timers) {
+  ExpertContext ctx = encode_context(in, timers);
+  if (kind != ModelKind::SensVLA) return ctx;  // the baseline never looks at the cloud
+  const int64_t b = in.batch();
+  const auto dev = device();
+  StageScope scope(timers, "bev", dev);
+  TORCH_CHECK(in.points.defined() && in.points.dim() == 2 && in.points.size(1) == lidar::kPointDims,
+              "model input: sensvla needs points [N, 5]");
+  torch::Tensor map;  // [B, C_B, H, W]
+  {
+    torch::NoGradGuard frozen;
+    auto batch_index = in.point_batch.defined() ? in.point_batch.to(dev) : torch::zeros({in.points.size(0)},
+                                                                                         torch::TensorOptions(dev).dtype(torch::kInt64));
+    map = bev_encoder(pillariser->run(in.points.to(dev, torch::kFloat32), batch_index, b));
+  }
+  std::optional<torch::Tensor> keep;
+  if (in.bev_keep.defined()) keep = in.bev_keep.to(dev, torch::kBool);
+  ctx.bev = bev_tokenizer(map, keep);  // [B, Tb, W]
+  auto mask = token_mask(in.bev_present, b, ctx.bev.size(1), dev);
+  // Dropped tokens are zero vectors; masking them keeps them out of the softmax too.
+  if (keep) mask = mask.defined() ? mask.logical_and(*keep) : *keep;
+  ctx.bev_mask = mask;
+  return ctx;
+}
+
+ExpertContext PolicyModelImpl::encode_context(const ModelInput& in, StageTimers* timers) {
   const int64_t b = in.batch();
   const auto dev = device();
   ExpertContext ctx;
@@ -154,7 +208,7 @@ std::vector<std::pair<std::string, torch::Tensor>> PolicyModelImpl::policy_param
 }
 
 PolicyModel build_policy_model(const Config& config, ModelKind kind, const torch::Device& device,
-                               const std::string& vlm_dir) {
+                               const std::string& vlm_dir, const std::string& bev_dir) {
   std::string dir = vlm_dir.empty() ? config.vlm.checkpoint : vlm_dir;
   if (dir.empty()) throw_bad_input("config: key 'vlm.checkpoint': empty, expected a Qwen3-VL checkpoint directory");
   auto options = vlm::options_from_config(config.vlm);
@@ -163,8 +217,15 @@ PolicyModel build_policy_model(const Config& config, ModelKind kind, const torch
   options.dtype = device.is_cuda() && config.train.bf16 ? torch::kBFloat16 : torch::kFloat32;
   options.seed = static_cast<uint64_t>(config.train.seed);
   auto loaded = vlm::load_qwen3vl(dir, options);
+  lidar::PointPillarsEncoder encoder{nullptr};
+  if (kind == ModelKind::SensVLA) {
+    if (bev_dir.empty()) throw_bad_input("model 'sensvla': no BEV encoder directory given");
+    encoder = lidar::load_encoder(bev_dir, /*frozen=*/true).encoder;
+  }
   torch::manual_seed(static_cast<uint64_t>(config.train.seed));
-  return PolicyModel(config, kind, loaded.model);
+  PolicyModel model(config, kind, loaded.model, encoder);
+  model->bev_encoder_dir = bev_dir;
+  return model;
 }
 
 }  // namespace sensvla::policy

@@ -36,6 +36,9 @@
 
 #include "core/config.h"
 #include "core/timer.h"
+#include "lidar/bev_tokens.h"
+#include "lidar/encoder.h"
+#include "lidar/pillars.h"
 #include "policy/ablation.h"
 #include "policy/expert.h"
 #include "policy/flow.h"
@@ -56,6 +59,7 @@ struct ModelInput {
   torch::Tensor points;          // [N, 5] x, y, z, intensity, time lag (lidar_front); SensVLA only
   torch::Tensor point_batch;     // [N] int64 sample of each point
   torch::Tensor bev_present;     // [B] bool or undefined: false masks the BEV tokens
+  torch::Tensor bev_keep;        // [B, Tb] bool or undefined: BEV token dropout (training)
   int64_t batch() const { return static_cast<int64_t>(vlm.ids.size()); }
 };
 
@@ -65,12 +69,17 @@ void strip_views(vlm::BackboneInput& input, int64_t vision_start, int64_t vision
 void apply_ablation(ModelInput& input, const Ablation& ablation, const vlm::Qwen3VLConfig& vlm_config);
 
 struct PolicyModelImpl : torch::nn::Module {
-  // `vlm`: a loaded backbone (LoRA is applied here from config.vlm).
-  PolicyModelImpl(const Config& config, ModelKind kind, vlm::Qwen3VL vlm);
+  // `vlm`: a loaded backbone (LoRA is applied here from config.vlm);
+  // `bev_encoder`: the frozen PointPillars encoder (sensvla only), whose
+  // lidar grid must be config.lidar.
+  PolicyModelImpl(const Config& config, ModelKind kind, vlm::Qwen3VL vlm,
+                  lidar::PointPillarsEncoder bev_encoder = nullptr);
 
   // Everything the expert reads, computed once per observation. `timers`
   // (optional) receives "vlm", "history" and "bev" stage times.
   ExpertContext encode(const ModelInput& input, StageTimers* timers = nullptr);
+  // The VLM + history part of encode (no BEV).
+  ExpertContext encode_context(const ModelInput& input, StageTimers* timers = nullptr);
   // Flow-matching training loss for z-space actions [B, A, 6].
   torch::Tensor loss(const ModelInput& input, const torch::Tensor& actions,
                      std::optional<at::Generator> generator = std::nullopt);
@@ -92,13 +101,19 @@ struct PolicyModelImpl : torch::nn::Module {
   torch::nn::Linear context_proj{nullptr};  // [W, Dv]
   StateHistoryEncoder history{nullptr};
   ActionExpert expert{nullptr};
+  // sensvla only:
+  std::shared_ptr<lidar::Pillariser> pillariser;   // cloud -> pillars on the model's device
+  lidar::PointPillarsEncoder bev_encoder{nullptr};  // frozen, BatchNorm in eval
+  lidar::BevTokenizer bev_tokenizer{nullptr};       // trainable: B -> [B, Tb, W]
+  std::string bev_encoder_dir;                      // where bev_encoder was loaded from
 };
 TORCH_MODULE(PolicyModel);
 
-// Loads the VLM base from `vlm_dir` (config.vlm.checkpoint when empty) on
-// `device` and builds the model around it with fresh trainable weights
-// (seeded by config.train.seed).
+// Loads the VLM base from `vlm_dir` (config.vlm.checkpoint when empty) and,
+// for sensvla, the frozen BEV encoder from `bev_dir` (lidar/encoder_io.h
+// layout), on `device`, and builds the model around them with fresh
+// trainable weights (seeded by config.train.seed).
 PolicyModel build_policy_model(const Config& config, ModelKind kind, const torch::Device& device,
-                               const std::string& vlm_dir = "");
+                               const std::string& vlm_dir = "", const std::string& bev_dir = "");
 
 }  // namespace sensvla::policy

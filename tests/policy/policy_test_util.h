@@ -13,6 +13,8 @@
 #include "core/norm_stats.h"
 #include "policy/policy.h"
 #include "test_util.h"
+#include "lidar/encoder.h"
+#include "lidar/encoder_io.h"
 #include "vlm/random_checkpoint.h"
 
 namespace sensvla::policy::testing {
@@ -28,6 +30,15 @@ inline std::string write_tiny_vlm(const std::string& dir) {
   o.tokenizer_json = tokenizer_json();
   vlm::write_random_checkpoint(vlm, vlm::tiny_qwen3vl_config(3), o);
   return vlm;
+}
+
+// DIR/bev: a randomly initialised PointPillars encoder for the config's grid.
+inline std::string write_tiny_bev(const std::string& dir, const Config& config) {
+  std::string bev = dir + "/bev";
+  torch::manual_seed(77);
+  lidar::PointPillarsEncoder encoder(config.lidar);
+  lidar::save_encoder(*encoder, config, bev);
+  return bev;
 }
 
 inline Config tiny_config(const std::string& vlm_dir) {

@@ -244,3 +244,86 @@ TEST_F(TinyModel, StateFileErrorsNameFileAndKey) {
 
 }  // namespace
 }  // namespace sensvla::policy
+
+namespace sensvla::policy {
+namespace {
+
+struct TinySensVla : ::testing::Test {
+  TempDir tmp;
+  Config config = tiny_config(write_tiny_vlm(tmp.path()));
+  std::string bev_dir = testing::write_tiny_bev(tmp.path(), config);
+  PolicyModel model = build_policy_model(config, ModelKind::SensVLA, torch::kCPU, "", bev_dir);
+
+  ModelInput input(uint64_t seed) {
+    auto in = batch_input(model->vlm->config, 2, 10, seed);
+    auto a = torch::rand({3000, 1}) * 6.283;
+    auto pts = torch::cat({20 * torch::cos(a), 10 * torch::sin(a), torch::rand({3000, 1}), torch::rand({3000, 1}),
+                           0.4 * torch::rand({3000, 1})}, 1);
+    in.points = pts;
+    in.point_batch = (torch::arange(3000) % 2).to(torch::kInt64);
+    return in;
+  }
+};
+
+TEST_F(TinySensVla, HasTheBevPathwayWithAFrozenEncoder) {
+  EXPECT_TRUE(model->expert->reads_bev());
+  bool tokenizer = false, gate = false;
+  for (const auto& [name, p] : model->policy_parameters()) {
+    EXPECT_NE(name.rfind("bev_encoder.", 0), 0u) << name;
+    tokenizer |= name.rfind("bev_tokenizer.", 0) == 0;
+    gate |= name == "expert.layers.2.gate";
+  }
+  EXPECT_TRUE(tokenizer);
+  EXPECT_TRUE(gate);
+  for (const auto& p : model->bev_encoder->parameters()) EXPECT_FALSE(p.requires_grad());
+  model->train();
+  EXPECT_TRUE(model->bev_encoder->frozen());
+}
+
+TEST_F(TinySensVla, NoBevMakesTheCloudIrrelevantWhileFullUsesIt) {
+  model->eval();
+  torch::NoGradGuard ng;
+  // Open the gate so the pure-BEV layer matters too.
+  model->expert->layers->ptr(2)->as<ExpertLayerImpl>()->gate.fill_(1.0);
+  auto in = input(1), other = input(1);
+  other.points = other.points.flip(0) * 0.5;
+  auto noise = torch::randn({2, 10, 6});
+  EXPECT_FALSE(torch::allclose(model->sample(in, noise), model->sample(other, noise)));
+  apply_ablation(in, parse_ablation("no-bev"), model->vlm->config);
+  apply_ablation(other, parse_ablation("no-bev"), model->vlm->config);
+  EXPECT_TRUE(torch::allclose(model->sample(in, noise), model->sample(other, noise), 0, 1e-6));
+}
+
+TEST_F(TinySensVla, TrainsThroughTheBevTokensAndRoundTrips) {
+  model->train();
+  auto in = input(2);
+  in.bev_keep = torch::ones({2, config.bev.tokens}, torch::kBool);
+  in.bev_keep[0][0] = false;
+  model->loss(in, torch::randn({2, 10, 6})).backward();
+  auto& proj = model->bev_tokenizer->proj->weight;
+  ASSERT_TRUE(proj.grad().defined());
+  EXPECT_GT(proj.grad().abs().sum().item<double>(), 0.0);
+  std::string dir = tmp.path() + "/ckpt";
+  save_policy_checkpoint(model, testing::tiny_stats(), dir);
+  auto state = read_policy_state(dir);
+  EXPECT_EQ(state.kind, ModelKind::SensVLA);
+  EXPECT_EQ(std::filesystem::canonical(state.bev_encoder_dir), std::filesystem::canonical(bev_dir));
+  auto loaded = load_policy_model(state, torch::kCPU);
+  model->eval();
+  loaded->eval();
+  torch::NoGradGuard ng;
+  auto noise = torch::randn({2, 10, 6});
+  EXPECT_TRUE(torch::equal(model->sample(in, noise), loaded->sample(in, noise)));
+}
+
+TEST_F(TinySensVla, RejectsAnEncoderOfAnotherGrid) {
+  auto other = config;
+  other.lidar.x_max += 12.8;
+  auto e = error_of([&] { build_policy_model(other, ModelKind::SensVLA, torch::kCPU, "", bev_dir); });
+  EXPECT_NE(e.find("section 'lidar' differs"), std::string::npos) << e;
+  e = error_of([&] { build_policy_model(config, ModelKind::SensVLA, torch::kCPU); });
+  EXPECT_NE(e.find("no BEV encoder"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace sensvla::policy

@@ -134,3 +134,39 @@ TEST_F(TinyPolicy, ConcurrentCallsAreSerialisedAndGiveTheSameChunks) {
 
 }  // namespace
 }  // namespace sensvla::policy
+
+namespace sensvla::policy {
+namespace {
+
+TEST(SensVlaPolicy, ActReadsTheCloudAndRejectsABrokenOne) {
+  TempDir tmp;
+  auto config = testing::tiny_config(testing::write_tiny_vlm(tmp.path()));
+  auto bev = testing::write_tiny_bev(tmp.path(), config);
+  {
+    auto model = build_policy_model(config, ModelKind::SensVLA, torch::kCPU, "", bev);
+    torch::NoGradGuard ng;
+    model->expert->layers->ptr(2)->as<ExpertLayerImpl>()->gate.fill_(1.0);  // let the pure-BEV layer speak
+    save_policy_checkpoint(model, testing::tiny_stats(), tmp.path() + "/ckpt");
+  }
+  auto policy = Policy::load(tmp.path() + "/ckpt");
+  EXPECT_TRUE(policy.uses_lidar());
+  auto obs = sample_observation(10, 7);
+  auto chunk = policy.act(obs);
+  for (float v : chunk.values) EXPECT_TRUE(std::isfinite(v));
+  bool bev_stage = false;
+  for (const auto& [stage, ms] : policy.last_stage_ms()) bev_stage |= stage == "bev";
+  EXPECT_TRUE(bev_stage);
+  auto moved = obs;
+  for (size_t i = 0; i < moved.points.size(); i += 5) moved.points[i] += 3.0f;  // the cloud shifted 3 m forward
+  EXPECT_FALSE(same(policy.act(moved), chunk));
+  EXPECT_TRUE(same(policy.act(moved, parse_ablation("no-bev")), policy.act(obs, parse_ablation("no-bev"))));
+  auto with_nan = obs;
+  with_nan.points.insert(with_nan.points.end(), {NAN, 0.0f, 0.0f, 0.0f, 0.0f});  // dropped by the pillariser
+  EXPECT_TRUE(same(policy.act(with_nan), chunk));
+  auto broken = obs;
+  broken.points.pop_back();
+  EXPECT_NE(error_of([&] { policy.act(broken); }).find("observation.points"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sensvla::policy
