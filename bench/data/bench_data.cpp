@@ -226,7 +226,12 @@ int main(int argc, char** argv) {
     const double cached_s = w.seconds();
     const auto stats = std::make_shared<const NormStats>(built.compute_stats());
     const size_t n_seq = built.sequences().size();
-    const LoaderRun one = run_loader(built, stats, 1, batches), two = run_loader(built, stats, 2, batches);
+    // Every recording's time series in memory first, so neither timed run
+    // pays the load (the first would, the second would find them loaded).
+    w = Stopwatch();
+    for (size_t i = 0; i < n_seq; ++i) cached.recording(static_cast<int>(i));
+    const double load_s = w.seconds();
+    const LoaderRun one = run_loader(cached, stats, 1, batches), two = run_loader(cached, stats, 2, batches);
     const double bare = bare_read_per_sample(built, 64);
     const data::StageTimes& t = one.times;
     const double per = 1e3 / std::max<int64_t>(1, t.samples);
@@ -236,6 +241,7 @@ int main(int argc, char** argv) {
         {"samples", built.report()["samples"]},
         {"index_s_per_recording", index_s / n_seq},
         {"index_cached_s_per_recording", cached_s / n_seq},
+        {"recording_load_s_per_recording", load_s / n_seq},
         {"loader_samples_per_s", {{"workers_1", one.samples_per_s}, {"workers_2", two.samples_per_s}}},
         {"scaling_2_vs_1", two.samples_per_s / one.samples_per_s},
         {"ms_per_sample_1_worker",
@@ -251,6 +257,7 @@ int main(int argc, char** argv) {
                   static_cast<long long>(j["samples"]["train"].get<int64_t>()));
       std::printf("  index: %.3f s per recording built, %.4f s from the cache (%.0fx)\n", index_s / n_seq,
                   cached_s / n_seq, index_s / cached_s);
+      std::printf("  recording load for assembly: %.3f s per recording (once per dataset, shared by the workers; 0 when the index was just built)\n", load_s / n_seq);
       std::printf("  loader: %.1f samples/s with 1 worker, %.1f with 2 (%.2fx)\n", one.samples_per_s, two.samples_per_s,
                   two.samples_per_s / one.samples_per_s);
       std::printf("  per sample (1 worker): read %.2f ms, jpeg decode %.2f ms, lidar accumulation %.2f ms, lowdim %.3f ms\n",

@@ -57,11 +57,11 @@ Dataset::Dataset(DatasetOptions options) : options_(std::move(options)) {
   splits_ = options_.split_file.empty()
                 ? split_sequences(names, options_.config.val_fraction, options_.config.split_seed)
                 : load_split_file(options_.split_file, names);
-  recordings_.resize(sequences_.size());
 }
 
 void Dataset::build_index() {
   sequences_.resize(paths_.size());
+  recordings_.resize(paths_.size());
   const std::string cache_dir = options_.dir + "/index";
   bool cache_writable = false;
   if (options_.use_cache) {
@@ -92,7 +92,10 @@ void Dataset::build_index() {
         ++hits;
       } else {
         try {
-          sequences_[i] = index_recording(load_recording(path), options_.config);
+          // Kept: the time series are small (no payloads) and assembly needs them again.
+          auto recording = std::make_shared<const Recording>(load_recording(path));
+          sequences_[i] = index_recording(*recording, options_.config);
+          recordings_[i] = std::move(recording);
           if (cache_writable) save_cached_index(cache_path(options_.dir, name), fp, options_.config, sequences_[i]);
         } catch (const Error& e) {
           // Not readable as MCAP at all: a report line and no samples, like

@@ -3,8 +3,9 @@
 // low-dimensional part of every kept sample (for statistics without
 // touching the heavy streams), the task group, the split, and the damage
 // report. Indexing runs one recording per thread and is cached in DIR/index/
-// (index_cache.h); recordings themselves are loaded again only when samples
-// are assembled. Torch-free.
+// (index_cache.h). The time series of a recording indexed in this run stay
+// in memory for assembly; one whose index came from the cache is loaded on
+// first use. Torch-free.
 #pragma once
 
 #include <cstdint>
@@ -69,7 +70,8 @@ class Dataset {
   std::vector<SampleRef> samples(Split split) const;
   // Statistics of s(t0) and of every chunk step over the training split only.
   NormStats compute_stats() const;
-  // The recording of a sequence, loaded on first use and shared (thread-safe).
+  // The recording of a sequence (time series only, no payloads), loaded on
+  // first use unless indexing just did, and shared (thread-safe).
   std::shared_ptr<const Recording> recording(int sequence) const;
 
   int cache_hits() const { return cache_hits_; }

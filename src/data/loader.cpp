@@ -207,7 +207,9 @@ Batch Loader::build(Worker& w, int64_t b) {
     if (!assembler) assembler = std::make_unique<SampleAssembler>(dataset_.recording(ref.sequence), dataset_.options().config);
     Sample& s = samples[k - first];
     assembler->assemble(ref.t0, &s, options_.with_lidar, &w.times);
-    Rng rng(splitmix64(options_.seed ^ splitmix64(static_cast<uint64_t>(position_.epoch) * 0x100000001b3ull + k)));
+    // Seeded by the sample's position in the whole epoch (all ranks), so ranks draw independently.
+    const uint64_t global = static_cast<uint64_t>(k) * options_.world_size + options_.rank;
+    Rng rng(splitmix64(options_.seed ^ splitmix64(static_cast<uint64_t>(position_.epoch) * 0x100000001b3ull + global)));
     run_pipeline(pipeline_, s, rng);
   }
   Batch batch = collate(samples);
