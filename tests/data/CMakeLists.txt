@@ -9,4 +9,9 @@ if(NOT SENSVLA_MODEL_ONLY)
   sensvla_test(test_data SOURCES test_sync.cpp test_assembly.cpp test_pipeline.cpp
     DEPS sensvla_data sensvla_data_fixtures LABELS unit)
   sensvla_test(test_data_loader TORCH SOURCES test_loader.cpp DEPS sensvla_data sensvla_data_fixtures LABELS unit)
+  # Runs the sensvla binary.
+  sensvla_test(test_data_cli SOURCES test_index_cli.cpp DEPS sensvla_data sensvla_data_fixtures LABELS unit)
+  if(TARGET sensvla)
+    add_dependencies(test_data_cli sensvla)
+  endif()
 endif()
