@@ -211,10 +211,11 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& o) {
   r.rss_growth_kb = rss_kb() - rss_after_warmup;
   for (auto& [name, v] : stages) {
     if (name == "vlm") {
-      std::vector<double> decoder;
-      for (size_t i = 0; i < v.size(); ++i) decoder.push_back(v[i] - vit_ms[i]);
+      // The tower runs inside the VLM forward; its own run gives vit, the
+      // rest is the decoder (clamped: the two are separate noisy runs).
+      r.stages_ms.emplace_back("vlm", median(v));
       r.stages_ms.emplace_back("vit", median(vit_ms));
-      r.stages_ms.emplace_back("decoder", median(decoder));
+      r.stages_ms.emplace_back("decoder", std::max(0.0, median(v) - median(vit_ms)));
     } else {
       r.stages_ms.emplace_back(name, median(v));
     }

@@ -8,9 +8,9 @@
 // history, a cloud of `points` points uniform over the lidar grid (sensvla
 // only; a random frozen PointPillars encoder is written beside the VLM). Stages: preprocess,
 // vit, decoder, history, bev, expert (solve, prepared keys/values),
-// postprocess. The VLM runs as one forward inside act; `vit` is measured by
-// running the vision tower alone on the same pixels right after, and
-// `decoder` is vlm − vit. Reference in the same run: the expert solve
+// postprocess, and vlm = vit + decoder. The VLM runs as one forward inside
+// act; `vit` is measured by running the vision tower alone on the same
+// pixels right after, and `decoder` is median(vlm) − median(vit). Reference in the same run: the expert solve
 // recomputing the cross-attention keys/values at every evaluation.
 #pragma once
 
