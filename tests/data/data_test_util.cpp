@@ -165,6 +165,7 @@ void write_imus(Writer& w, const Fixture& f) {
       io::msg::Imu m;
       m.header.frame_id = imu_frames[i];
       m.linear_acceleration = {0.1 * i, f.speed * f.yaw_rate, 9.81};
+      if (i == 0 && (t - kBaseNs) / (10 * kMs) == f.imu_front_nan_index) m.linear_acceleration.x = std::nan("");
       m.angular_velocity = {0, 0, f.yaw_rate + 1e-6 * static_cast<double>((t - kBaseNs) / kMs)};
       return m;
     });

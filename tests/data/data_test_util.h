@@ -33,6 +33,8 @@ struct Fixture {
   // May change the header stamp of message i of `topic` (its log time and
   // place in the file stay the nominal ones).
   std::function<int64_t(const std::string& topic, int i, int64_t stamp)> restamp;
+  // When >= 0, the imu_front message with this index carries NaN acceleration.
+  int imu_front_nan_index = -1;
   // When set, the front camera publishes exactly at these stamps (ns).
   std::vector<int64_t> camera_front_stamps;
   io::WriterOptions writer;

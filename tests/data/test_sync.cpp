@@ -151,6 +151,18 @@ TEST_F(SyncTest, ImuOdomOrJointGapIsSensorGap) {
   }
 }
 
+TEST_F(SyncTest, NonFiniteMessageIsDroppedWithAReportLine) {
+  Fixture f;
+  f.imu_front_nan_index = 300;  // 3.00 s; the neighbours 10 ms away still satisfy the 20 ms tolerance
+  Recording r;
+  auto m = decide(f, dir_.file("nan.mcap"), &r);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_NE(r.problems[0].find("/sensors/imu_front"), std::string::npos) << r.problems[0];
+  EXPECT_NE(r.problems[0].find("non-finite"), std::string::npos) << r.problems[0];
+  EXPECT_EQ(r.imu[0].size(), 599u);
+  EXPECT_EQ(m, base_);
+}
+
 TEST_F(SyncTest, ReasonsAreCountedInTheDocumentedOrder) {
   // A tick near the start with broken calibration is a calibration discard,
   // not an edge discard: the first failing rule names it.
