@@ -246,6 +246,7 @@ int main(int argc, char** argv) {
         {"scaling_2_vs_1", two.samples_per_s / one.samples_per_s},
         {"ms_per_sample_1_worker",
          {{"read", t.read_s * per}, {"decode", t.decode_s * per}, {"lidar", t.lidar_s * per}, {"lowdim", t.lowdim_s * per},
+          {"transforms", t.transform_s * per}, {"collate", t.collate_s * per},
           {"total", 1e3 / one.samples_per_s}}},
         {"reference_bare_read_ms_per_sample", bare * 1e3},
         {"assembly_vs_bare_read", (1.0 / one.samples_per_s) / bare},
@@ -260,8 +261,10 @@ int main(int argc, char** argv) {
       std::printf("  recording load for assembly: %.3f s per recording (once per dataset, shared by the workers; 0 when the index was just built)\n", load_s / n_seq);
       std::printf("  loader: %.1f samples/s with 1 worker, %.1f with 2 (%.2fx)\n", one.samples_per_s, two.samples_per_s,
                   two.samples_per_s / one.samples_per_s);
-      std::printf("  per sample (1 worker): read %.2f ms, jpeg decode %.2f ms, lidar accumulation %.2f ms, lowdim %.3f ms\n",
-                  t.read_s * per, t.decode_s * per, t.lidar_s * per, t.lowdim_s * per);
+      std::printf("  per sample (1 worker): read %.2f ms, jpeg decode %.2f ms, lidar accumulation %.2f ms, lowdim %.3f ms,"
+                  " transforms %.3f ms, collate %.2f ms\n",
+                  t.read_s * per, t.decode_s * per, t.lidar_s * per, t.lowdim_s * per, t.transform_s * per,
+                  t.collate_s * per);
       std::printf("  reference, bare MCAP read + CDR decode of the same range: %.2f ms per sample (assembly %.2fx of it)\n",
                   bare * 1e3, (1.0 / one.samples_per_s) / bare);
     }

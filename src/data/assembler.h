@@ -35,6 +35,8 @@ struct StageTimes {
   double decode_s = 0;  // JPEG decode / raw copy
   double lidar_s = 0;   // accumulation with ego-motion compensation
   double lowdim_s = 0;  // state, history, actions
+  double transform_s = 0;  // transform pipeline (loader only)
+  double collate_s = 0;    // copying a batch into tensors (loader only)
   int64_t samples = 0;
 };
 

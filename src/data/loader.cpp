@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/timer.h"
 
 namespace sensvla::data {
 
@@ -56,8 +57,15 @@ Batch collate(const std::vector<Sample>& samples) {
   Batch out;
   out.images = torch::zeros({b, Topics::kCameras, h, w, 3}, torch::kUInt8);
   std::vector<uint8_t> cams, keep, present;
-  std::vector<float> state, history, actions, points;
-  std::vector<int64_t> point_batch;
+  std::vector<float> state, history, actions;
+  // Points go straight into their tensor: at ~80 k points per sample an
+  // intermediate vector doubled the bytes touched (and page-faulted) per batch.
+  int64_t n = 0;
+  for (const Sample& s : samples) n += s.point_count();
+  out.points = torch::empty({n, kPointFeatures}, torch::kFloat32);
+  out.point_batch = torch::empty({n}, torch::kInt64);
+  float* point_out = out.points.data_ptr<float>();
+  int64_t* batch_out = out.point_batch.data_ptr<int64_t>();
   for (int64_t i = 0; i < b; ++i) {
     const Sample& s = samples[i];
     if (s.history_keep.size() != size_t(l) || s.actions.size() != size_t(a * kActionDim))
@@ -71,23 +79,20 @@ Batch collate(const std::vector<Sample>& samples) {
     keep.insert(keep.end(), s.history_keep.begin(), s.history_keep.end());
     present.push_back(s.history_present);
     actions.insert(actions.end(), s.actions.begin(), s.actions.end());
-    points.insert(points.end(), s.points.begin(), s.points.end());
-    point_batch.insert(point_batch.end(), static_cast<size_t>(s.point_count()), i);
+    std::memcpy(point_out, s.points.data(), s.points.size() * sizeof(float));
+    point_out += s.points.size();
+    batch_out = std::fill_n(batch_out, s.point_count(), i);
     out.prompts.push_back(s.prompt);
     out.task_groups.push_back(s.task_group);
     out.sequences.push_back(s.sequence);
     out.t0_ns.push_back(s.t0_ns);
   }
-  const int64_t n = static_cast<int64_t>(point_batch.size());
   out.cameras_present = bools(cams, {b});
   out.state = floats(state, {b, kStateDim});
   out.history = floats(history, {b, l, kStateDim});
   out.history_keep = bools(keep, {b, l});
   out.history_present = bools(present, {b});
   out.actions = floats(actions, {b, a, kActionDim});
-  out.points = floats(points, {n, kPointFeatures});
-  out.point_batch = torch::empty({n}, torch::kInt64);
-  std::memcpy(out.point_batch.data_ptr<int64_t>(), point_batch.data(), point_batch.size() * sizeof(int64_t));
   out.normalized = samples[0].normalized;
   return out;
 }
@@ -187,6 +192,8 @@ void Loader::work(Worker& w) {
       times_.decode_s += w.times.decode_s;
       times_.lidar_s += w.times.lidar_s;
       times_.lowdim_s += w.times.lowdim_s;
+      times_.transform_s += w.times.transform_s;
+      times_.collate_s += w.times.collate_s;
       times_.samples += w.times.samples;
     } catch (...) {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -210,9 +217,13 @@ Batch Loader::build(Worker& w, int64_t b) {
     // Seeded by the sample's position in the whole epoch (all ranks), so ranks draw independently.
     const uint64_t global = static_cast<uint64_t>(k) * options_.world_size + options_.rank;
     Rng rng(splitmix64(options_.seed ^ splitmix64(static_cast<uint64_t>(position_.epoch) * 0x100000001b3ull + global)));
+    Stopwatch watch;
     run_pipeline(pipeline_, s, rng);
+    w.times.transform_s += watch.seconds();
   }
+  Stopwatch watch;
   Batch batch = collate(samples);
+  w.times.collate_s += watch.seconds();
   batch.epoch = position_.epoch;
   batch.index = b;
   return batch;
