@@ -73,7 +73,7 @@ bool odom_at(const Inputs& in, uint64_t ns, Pose* out) {
 }
 
 void height_colour(double z, double intensity, uint8_t* px) {
-  const double h = clamp((z + 3.0) / 8.0, 0.0, 1.0), b = 0.55 + 0.45 * clamp(intensity / 160.0, 0.0, 1.0);
+  const double h = clamp((z + 4.0) / 7.0, 0.0, 1.0), b = 0.55 + 0.45 * clamp(intensity / 160.0, 0.0, 1.0);
   // Blue (low) -> green -> yellow -> red (high).
   const double r = clamp(2 * h - 0.5, 0.0, 1.0), g = clamp(h < 0.5 ? 2 * h : 2 - 2 * h + 0.4, 0.0, 1.0);
   const double bl = clamp(1 - 2 * h, 0.0, 1.0);
@@ -81,12 +81,12 @@ void height_colour(double z, double intensity, uint8_t* px) {
 }
 
 // Paints the fused cloud into the BEV panel at (ox, oy) of the canvas.
-void paint_bev(const Inputs& in, uint64_t t_ns, FrameRender* out, int oy) {
+void paint_bev(const Inputs& in, uint64_t t_ns, FrameRender* out, int ox, int oy) {
   const int bw = static_cast<int>(std::lround((kY1 - kY0) / kPx)), bh = static_cast<int>(std::lround((kX1 - kX0) / kPx));
   auto put = [&](double x, double y, const uint8_t* c) {
     const int col = static_cast<int>((kY1 - y) / kPx), row = static_cast<int>((kX1 - x) / kPx);
     if (col < 0 || row < 0 || col >= bw || row >= bh) return;
-    std::copy(c, c + 3, &out->rgb[((static_cast<size_t>(oy + row)) * out->width + col) * 3]);
+    std::copy(c, c + 3, &out->rgb[((static_cast<size_t>(oy + row)) * out->width + ox + col) * 3]);
   };
   const uint8_t grid[3] = {55, 55, 60}, machine[3] = {255, 255, 255};
   for (double x = std::ceil(kX0 / 10) * 10; x <= kX1; x += 10)
@@ -115,6 +115,7 @@ void paint_bev(const Inputs& in, uint64_t t_ns, FrameRender* out, int oy) {
       const uint64_t pt = stamp + static_cast<uint64_t>(ft >= 0 ? std::max(0.0, v.get(i, ft)) * 1e9 : 0);
       odom_at(in, pt, &odom_p);
       const Vec3 p = (front_from_base * odom_t.inverse() * odom_p * tf->second).apply({v.get(i, fx), v.get(i, fy), v.get(i, fz)});
+      if (p.z > 1.0) continue;  // above the cab roof: tunnel ceiling, would hide the floor and walls
       uint8_t c[3];
       height_colour(p.z, fi >= 0 ? v.get(i, fi) : 100, c);
       put(p.x, p.y, c);
@@ -181,7 +182,7 @@ FrameRender render_frame(const std::string& path, double t_s) {
                     &out.rgb[(static_cast<size_t>(y) * out.width + c * kCameraPanel + x) * 3]);
       }
   }
-  paint_bev(in, out.stamp_ns, &out, cam_h);
+  paint_bev(in, out.stamp_ns, &out, (out.width - bev_w) / 2, cam_h);
   return out;
 }
 

@@ -439,9 +439,9 @@ std::vector<Spot> SequenceRun::lights(const Snapshot& s) const {
   std::vector<Spot> out;
   const Vec3 fwd = s.base.rotate(normalized({1, 0, -0.15})), back = s.base.rotate(normalized({-1, 0, -0.2}));
   for (double side : {-0.8, 0.8}) {
-    out.push_back({s.base.apply({0.0, side, 3.1}), fwd, std::cos(0.75), 90});
-    out.push_back({s.front.apply({1.8, side * 1.2, 2.0}), s.front.rotate(normalized({1, 0, -0.1})), std::cos(0.6), 50});
-    out.push_back({s.base.apply({-3.3, side, 2.2}), back, std::cos(0.6), 10});
+    out.push_back({s.base.apply({0.0, side, 3.1}), fwd, std::cos(0.75), 12});
+    out.push_back({s.front.apply({1.8, side * 1.2, 2.0}), s.front.rotate(normalized({1, 0, -0.1})), std::cos(0.6), 6});
+    out.push_back({s.base.apply({-3.3, side, 2.2}), back, std::cos(0.6), 2.5});
   }
   return out;
 }
@@ -449,7 +449,7 @@ std::vector<Spot> SequenceRun::lights(const Snapshot& s) const {
 void SequenceRun::record_camera(int which, int64_t ms) {
   auto t0 = CpuClock::now();
   CameraSpec spec = which ? preset_.camera_rear : preset_.camera_front;
-  if (scene_.world.underground) spec.gain *= 2.5;  // auto-gain in the dark, with its noise
+  if (scene_.world.underground) spec.gain *= 1.5;  // more gain in the dark, and more noise
   const Snapshot& s = at(ms);
   render_camera(spec, s.base * camera_mount_pose(spec.mount), scene_.world, lights(s), 0, camera_rng_[which], &pixels_);
   io::msg::CompressedImage img;

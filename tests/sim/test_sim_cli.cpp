@@ -41,7 +41,9 @@ TEST(SimCli, SimulateThenInspectAFrame) {
   // The plain inspect report still works on a simulated file.
   r = run(sensvla_binary() + " inspect " + file + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(json::parse(r.out)["metadata"][0]["name"], "sensvla");
+  const json report = json::parse(r.out);
+  EXPECT_EQ(report["metadata"]["sensvla"]["seed"], "3");
+  EXPECT_TRUE(report["problems"].empty());
 
   r = run(sensvla_binary() + " inspect " + file + " --frame 1.5 --png " + dir.file("f.png") + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
