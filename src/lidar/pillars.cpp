@@ -157,6 +157,18 @@ void Pillariser::select_pillars(int64_t batch_size, PillarStats& stats) {
   }
 }
 
+// A flat float32 buffer of `numel` elements that no earlier result still uses.
+torch::Tensor Pillariser::feature_buffer(int64_t numel) {
+  for (auto& buffer : feature_pool_) {
+    if (buffer.storage().use_count() != 1) continue;  // a returned Pillars still holds it
+    if (buffer.numel() < numel) buffer = torch::empty({numel}, torch::kFloat32);
+    return buffer.slice(0, 0, numel);
+  }
+  auto fresh = torch::empty({numel}, torch::kFloat32);
+  if (feature_pool_.size() < 2) feature_pool_.push_back(fresh);
+  return fresh;
+}
+
 Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& batch_index, int64_t batch_size) {
   check_cloud(points, batch_index, batch_size, "pillarise (cpu)");
   if (!points.device().is_cpu()) throw_bad_input("pillarise (cpu): points: expected a CPU tensor");
@@ -216,7 +228,7 @@ Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& ba
     ++next;
   }
 
-  out.features = torch::empty({total, m, kPillarFeatures}, torch::kFloat32);
+  out.features = feature_buffer(total * m * kPillarFeatures).view({total, m, kPillarFeatures});
   float* feat = out.features.data_ptr<float>();
   at::parallel_for(0, n, 8192, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {

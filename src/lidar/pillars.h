@@ -101,6 +101,8 @@ class Pillariser {
 
  private:
   void select_pillars(int64_t batch_size, PillarStats& stats);
+  torch::Tensor feature_buffer(int64_t numel);
+
 
   PillarGrid grid_;
   torch::Tensor cell_rank_;           // [cells] int64
@@ -111,6 +113,10 @@ class Pillariser {
   std::vector<int32_t> count_;    // [batch * cells] points per cell
   std::vector<int32_t> pillar_;   // [batch * cells] output pillar index, -1 for none
   std::vector<int64_t> nonempty_; // [batch] non-empty cells per sample
+  // Up to two output feature buffers, reused once no result refers to them:
+  // a fresh 26 MB tensor per call (sensvla-2b) costs more in page faults
+  // than the pillarisation itself.
+  std::vector<torch::Tensor> feature_pool_;
 };
 
 // The decoration, from raw points by tensor ops. raw [P, M, 5] (padded rows

@@ -73,6 +73,20 @@ TEST(Pillars, ThreadCountDoesNotChangeTheResult) {
   expect_same_pillars(one, many, 0.0);
 }
 
+TEST(Pillars, ReusedBuffersNeverOverwriteAHeldResult) {
+  auto config = small_lidar_config(4, 300);
+  Pillariser pillariser(config);
+  auto a = random_cloud(config, 4000, 21), b = random_cloud(config, 4000, 22), c = random_cloud(config, 4000, 23);
+  auto held_a = pillariser.run_cpu(a);
+  auto held_b = pillariser.run_cpu(b);
+  auto held_c = pillariser.run_cpu(c);  // both pool buffers are held: a fresh one
+  expect_same_pillars(held_a, pillarise_reference(pillariser.grid(), a));
+  expect_same_pillars(held_b, pillarise_reference(pillariser.grid(), b));
+  held_a = Pillars{};  // released: its buffer is reused
+  expect_same_pillars(pillariser.run_cpu(c), held_c, 0.0);
+  expect_same_pillars(held_b, pillarise_reference(pillariser.grid(), b));
+}
+
 TEST(Pillars, CellBordersAreHalfOpen) {
   Pillariser pillariser(small_lidar_config());
   // x_min, y_min and z_min are inside; x_max, y_max and z_max are outside;
