@@ -32,7 +32,8 @@ void setup(CLI::App& bench) {
   cmd->callback([a] {
     auto options = a->options;
     auto result = policy::run_policy_bench(options);
-    std::printf("%s\n", a->json ? policy::policy_bench_json(result).c_str() : policy::policy_bench_text(result).c_str());
+    std::printf("%s\n",
+                a->json ? policy::policy_bench_json(result).c_str() : policy::policy_bench_text(result).c_str());
   });
 }
 

@@ -29,8 +29,8 @@ struct PolicyBenchOptions {
   int warmup = 3;
   int64_t image_size = 384;  // both views, square
   int64_t points = 60000;
-  std::string tokenizer;     // tokenizer.json; default: the copy in third_party
-  bool quiet = false;        // no progress bar
+  std::string tokenizer;  // tokenizer.json; default: the copy in third_party
+  bool quiet = false;     // no progress bar
 };
 
 struct PolicyBenchResult {

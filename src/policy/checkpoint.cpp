@@ -85,8 +85,8 @@ void save_policy_checkpoint(PolicyModel& model, const NormStats& stats, const st
   if (model->kind == ModelKind::SensVLA) {
     // The model's own directory is recorded absolute: it was resolved against
     // the working directory, not against DIR.
-    j["bev_encoder"] = options.bev_encoder_dir.empty() ? fs::absolute(model->bev_encoder_dir).string()
-                                                       : options.bev_encoder_dir;
+    j["bev_encoder"] =
+        options.bev_encoder_dir.empty() ? fs::absolute(model->bev_encoder_dir).string() : options.bev_encoder_dir;
     if (j["bev_encoder"].get<std::string>().empty())
       throw_internal("save_policy_checkpoint: sensvla model without a BEV encoder directory");
   }

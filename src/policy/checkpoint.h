@@ -19,9 +19,9 @@
 // parameter nor "ema." + a parameter, is a BadInput naming file and key.
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <torch/types.h>
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
@@ -36,7 +36,7 @@ constexpr const char* kStateFile = "state.json";
 constexpr const char* kWeightsFile = "weights.safetensors";
 
 struct PolicyState {
-  std::string dir;              // the checkpoint directory
+  std::string dir;  // the checkpoint directory
   ModelKind kind = ModelKind::SensVLA;
   Config config;
   NormStats stats;
@@ -50,7 +50,7 @@ PolicyState read_policy_state(const std::string& dir);
 
 struct SaveOptions {
   std::vector<std::pair<std::string, torch::Tensor>> ema;  // optional EMA, names as policy_parameters()
-  std::string bev_encoder_dir;  // recorded for sensvla models; default: the model's own
+  std::string bev_encoder_dir;                             // recorded for sensvla models; default: the model's own
   nlohmann::json extra = nlohmann::json::object();         // merged into state.json (trainer state)
 };
 

@@ -18,9 +18,12 @@ CrossSource parse_cross_source(const std::string& name) {
 
 const char* cross_source_name(CrossSource source) {
   switch (source) {
-    case CrossSource::Vlm: return "vlm";
-    case CrossSource::Bev: return "bev";
-    case CrossSource::Both: return "both";
+    case CrossSource::Vlm:
+      return "vlm";
+    case CrossSource::Bev:
+      return "bev";
+    case CrossSource::Both:
+      return "both";
   }
   return "?";
 }
@@ -50,8 +53,8 @@ KeyValue ExpertLayerImpl::project(const ExpertContext& c) {
   TORCH_CHECK(c.context.defined() || source == CrossSource::Bev, "expert: context tokens missing");
   if (source == CrossSource::Vlm) return cross_attn->project(c.context, c.context_mask);
   if (source == CrossSource::Bev) return cross_attn->project(c.bev, c.bev_mask);
-  auto mask = concat_masks(c.context_mask, c.context.size(1), c.bev_mask, c.bev.size(1), c.context.size(0),
-                           c.context.device());
+  auto mask =
+      concat_masks(c.context_mask, c.context.size(1), c.bev_mask, c.bev.size(1), c.context.size(0), c.context.device());
   return cross_attn->project(torch::cat({c.context, c.bev.to(c.context.scalar_type())}, 1), mask);
 }
 
@@ -73,7 +76,7 @@ torch::Tensor time_features(const torch::Tensor& t, int64_t dim) {
   TORCH_CHECK(t.dim() == 1, "flow time: expected [B], found ", t.sizes());
   const int64_t half = dim / 2;
   auto i = torch::arange(half, t.options().dtype(torch::kFloat32));
-  auto freq = torch::exp(i * (-std::log(10000.0) / static_cast<double>(half)));  // [half]
+  auto freq = torch::exp(i * (-std::log(10000.0) / static_cast<double>(half)));    // [half]
   auto angle = (t.to(torch::kFloat32) * 1000.0).unsqueeze(1) * freq.unsqueeze(0);  // [B, half]
   return torch::cat({torch::cos(angle), torch::sin(angle)}, 1);
 }
@@ -100,10 +103,9 @@ bool ActionExpertImpl::reads_bev() const {
 }
 
 torch::Tensor ActionExpertImpl::embed(const torch::Tensor& x_t, const torch::Tensor& t) {
-  TORCH_CHECK(x_t.dim() == 3 && x_t.size(1) == chunk_length && x_t.size(2) == kActionDim,
-              "noised chunk: expected [B, ", chunk_length, ", ", kActionDim, "], found ", x_t.sizes());
-  TORCH_CHECK(t.dim() == 1 && t.size(0) == x_t.size(0), "flow time: expected [", x_t.size(0), "], found ",
-              t.sizes());
+  TORCH_CHECK(x_t.dim() == 3 && x_t.size(1) == chunk_length && x_t.size(2) == kActionDim, "noised chunk: expected [B, ",
+              chunk_length, ", ", kActionDim, "], found ", x_t.sizes());
+  TORCH_CHECK(t.dim() == 1 && t.size(0) == x_t.size(0), "flow time: expected [", x_t.size(0), "], found ", t.sizes());
   auto dtype = in_proj->weight.scalar_type();
   auto temb = time_fc2(torch::silu(time_fc1(time_features(t, time_dim).to(dtype))));  // [B, W]
   return in_proj(x_t.to(dtype)) + pos_embed.unsqueeze(0) + temb.unsqueeze(1);
@@ -111,13 +113,14 @@ torch::Tensor ActionExpertImpl::embed(const torch::Tensor& x_t, const torch::Ten
 
 ExpertCache ActionExpertImpl::prepare(const ExpertContext& context) {
   ExpertCache cache;
-  for (size_t i = 1; i < layers->size(); ++i) cache.layers.push_back(layers->ptr(i)->as<ExpertLayerImpl>()->project(context));
+  for (size_t i = 1; i < layers->size(); ++i)
+    cache.layers.push_back(layers->ptr(i)->as<ExpertLayerImpl>()->project(context));
   return cache;
 }
 
 torch::Tensor ActionExpertImpl::forward(const torch::Tensor& x_t, const torch::Tensor& t, const ExpertCache& cache) {
-  TORCH_CHECK(cache.layers.size() + 1 == layers->size(), "expert cache: ", cache.layers.size(),
-              " layers, expected ", layers->size() - 1);
+  TORCH_CHECK(cache.layers.size() + 1 == layers->size(), "expert cache: ", cache.layers.size(), " layers, expected ",
+              layers->size() - 1);
   auto x = embed(x_t, t);
   for (size_t i = 0; i < layers->size(); ++i)
     x = layers->ptr(i)->as<ExpertLayerImpl>()->forward(x, i == 0 ? nullptr : &cache.layers[i - 1]);

@@ -96,13 +96,13 @@ struct ActionExpertImpl : torch::nn::Module {
   bool reads_bev() const;
 
   int64_t width, chunk_length, time_dim;
-  torch::nn::Linear in_proj{nullptr};    // [W, 6]
-  torch::Tensor pos_embed;               // [A, W] learned chunk-position embedding
-  torch::nn::Linear time_fc1{nullptr};   // [W, time_dim]
-  torch::nn::Linear time_fc2{nullptr};   // [W, W]
+  torch::nn::Linear in_proj{nullptr};     // [W, 6]
+  torch::Tensor pos_embed;                // [A, W] learned chunk-position embedding
+  torch::nn::Linear time_fc1{nullptr};    // [W, time_dim]
+  torch::nn::Linear time_fc2{nullptr};    // [W, W]
   torch::nn::ModuleList layers{nullptr};  // ExpertLayer x expert.layers
   torch::nn::LayerNorm norm_out{nullptr};
-  torch::nn::Linear out_proj{nullptr};   // [6, W]
+  torch::nn::Linear out_proj{nullptr};  // [6, W]
 };
 TORCH_MODULE(ActionExpert);
 

@@ -32,7 +32,8 @@ FlowTargets make_flow_targets(const torch::Tensor& actions, double beta_a, doubl
                               std::optional<at::Generator> generator) {
   // Drawn on the CPU from the caller's generator so a seed gives the same
   // batch on every device.
-  auto eps = at::normal(0.0, 1.0, actions.sizes(), c10_generator(generator), torch::TensorOptions().dtype(torch::kFloat32));
+  auto eps =
+      at::normal(0.0, 1.0, actions.sizes(), c10_generator(generator), torch::TensorOptions().dtype(torch::kFloat32));
   auto t = sample_beta(actions.size(0), beta_a, beta_b, generator);
   return flow_targets(actions, eps.to(actions.options()), t.to(actions.device()));
 }

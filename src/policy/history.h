@@ -39,7 +39,7 @@ struct ResamplerImpl : torch::nn::Module {
   // inputs [B, T, W], mask [B, T] bool or undefined -> [B, N, W]
   torch::Tensor forward(const torch::Tensor& inputs, const torch::Tensor& mask);
 
-  torch::Tensor latents;               // [N, W]
+  torch::Tensor latents;                  // [N, W]
   torch::nn::ModuleList layers{nullptr};  // depth x {norm_q, norm_kv, attn, norm_ff, ff}
   torch::nn::LayerNorm norm_out{nullptr};
 };

@@ -47,8 +47,8 @@ namespace {
 std::vector<CrossSource> expert_sources(const ExpertConfig& c, ModelKind kind) {
   std::vector<CrossSource> s;
   // The baseline keeps the layer count and order; its BEV layers read the VLM context.
-  for (const auto& name : c.cross_sources) s.push_back(kind == ModelKind::Baseline ? CrossSource::Vlm
-                                                                                 : parse_cross_source(name));
+  for (const auto& name : c.cross_sources)
+    s.push_back(kind == ModelKind::Baseline ? CrossSource::Vlm : parse_cross_source(name));
   return s;
 }
 
@@ -76,8 +76,7 @@ class StageScope {
 // [B] bool presence -> [B, T] key mask (undefined stays undefined).
 torch::Tensor token_mask(const torch::Tensor& present, int64_t b, int64_t t, const torch::Device& device) {
   if (!present.defined()) return {};
-  TORCH_CHECK(present.dim() == 1 && present.size(0) == b, "presence mask: expected [", b, "], found ",
-              present.sizes());
+  TORCH_CHECK(present.dim() == 1 && present.size(0) == b, "presence mask: expected [", b, "], found ", present.sizes());
   return present.to(device, torch::kBool).view({b, 1}).expand({b, t});
 }
 }  // namespace
@@ -135,8 +134,9 @@ ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimers* timers)
   torch::Tensor map;  // [B, C_B, H, W]
   {
     torch::NoGradGuard frozen;
-    auto batch_index = in.point_batch.defined() ? in.point_batch.to(dev) : torch::zeros({in.points.size(0)},
-                                                                                         torch::TensorOptions(dev).dtype(torch::kInt64));
+    auto batch_index = in.point_batch.defined()
+                           ? in.point_batch.to(dev)
+                           : torch::zeros({in.points.size(0)}, torch::TensorOptions(dev).dtype(torch::kInt64));
     map = bev_encoder(pillariser->run(in.points.to(dev, torch::kFloat32), batch_index, b));
   }
   std::optional<torch::Tensor> keep;
@@ -187,7 +187,7 @@ torch::Tensor PolicyModelImpl::sample(const ModelInput& input, const torch::Tens
 torch::Tensor PolicyModelImpl::loss(const ModelInput& input, const torch::Tensor& actions,
                                     std::optional<at::Generator> generator) {
   return loss(input, make_flow_targets(actions.to(device(), torch::kFloat32), config.flow.beta_a, config.flow.beta_b,
-                                      generator));
+                                       generator));
 }
 
 torch::Tensor PolicyModelImpl::loss(const ModelInput& input, const FlowTargets& targets) {
@@ -201,7 +201,7 @@ std::vector<std::pair<std::string, torch::Tensor>> PolicyModelImpl::policy_param
   for (const auto& p : named_parameters(true)) {
     const std::string& name = p.key();
     if (name.rfind("vlm.", 0) == 0 && !vlm::Qwen3VLImpl::owned_elsewhere(name.substr(4))) continue;  // frozen base
-    if (name.rfind("bev_encoder.", 0) == 0) continue;                                              // frozen
+    if (name.rfind("bev_encoder.", 0) == 0) continue;                                                // frozen
     out.emplace_back(name, p.value());
   }
   return out;

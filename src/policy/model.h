@@ -52,14 +52,14 @@ ModelKind parse_model_kind(const std::string& name);  // "sensvla" | "baseline"
 const char* model_kind_name(ModelKind kind);
 
 struct ModelInput {
-  vlm::BackboneInput vlm;        // prompt ids (views inside), pixel values, grids, state [B, 20] (z-space)
-  torch::Tensor history;         // [B, L, 20] z-space, oldest first
-  torch::Tensor history_keep;    // [B, L] bool or undefined: per-step dropout
-  torch::Tensor history_present; // [B] bool or undefined: false masks the history tokens
-  torch::Tensor points;          // [N, 5] x, y, z, intensity, time lag (lidar_front); SensVLA only
-  torch::Tensor point_batch;     // [N] int64 sample of each point
-  torch::Tensor bev_present;     // [B] bool or undefined: false masks the BEV tokens
-  torch::Tensor bev_keep;        // [B, Tb] bool or undefined: BEV token dropout (training)
+  vlm::BackboneInput vlm;         // prompt ids (views inside), pixel values, grids, state [B, 20] (z-space)
+  torch::Tensor history;          // [B, L, 20] z-space, oldest first
+  torch::Tensor history_keep;     // [B, L] bool or undefined: per-step dropout
+  torch::Tensor history_present;  // [B] bool or undefined: false masks the history tokens
+  torch::Tensor points;           // [N, 5] x, y, z, intensity, time lag (lidar_front); SensVLA only
+  torch::Tensor point_batch;      // [N] int64 sample of each point
+  torch::Tensor bev_present;      // [B] bool or undefined: false masks the BEV tokens
+  torch::Tensor bev_keep;         // [B, Tb] bool or undefined: BEV token dropout (training)
   int64_t batch() const { return static_cast<int64_t>(vlm.ids.size()); }
 };
 
@@ -102,7 +102,7 @@ struct PolicyModelImpl : torch::nn::Module {
   StateHistoryEncoder history{nullptr};
   ActionExpert expert{nullptr};
   // sensvla only:
-  std::shared_ptr<lidar::Pillariser> pillariser;   // cloud -> pillars on the model's device
+  std::shared_ptr<lidar::Pillariser> pillariser;    // cloud -> pillars on the model's device
   lidar::PointPillarsEncoder bev_encoder{nullptr};  // frozen, BatchNorm in eval
   lidar::BevTokenizer bev_tokenizer{nullptr};       // trainable: B -> [B, Tb, W]
   std::string bev_encoder_dir;                      // where bev_encoder was loaded from

@@ -41,8 +41,8 @@ void check_finite(const float* v, size_t n, const std::string& what) {
 torch::Tensor image_tensor(const RgbImage& image, const char* name) {
   const auto expected = static_cast<size_t>(std::max<int64_t>(image.height, 0) * std::max<int64_t>(image.width, 0) * 3);
   if (image.height <= 0 || image.width <= 0 || image.pixels.size() != expected) {
-    throw_bad_input(std::string("observation.") + name + ": " + std::to_string(image.pixels.size()) +
-                    " bytes for " + std::to_string(image.height) + "x" + std::to_string(image.width) +
+    throw_bad_input(std::string("observation.") + name + ": " + std::to_string(image.pixels.size()) + " bytes for " +
+                    std::to_string(image.height) + "x" + std::to_string(image.width) +
                     ", expected height*width*3 with positive sides");
   }
   return torch::from_blob(const_cast<uint8_t*>(image.pixels.data()), {image.height, image.width, 3}, torch::kUInt8);
@@ -83,12 +83,12 @@ ModelInput Policy::Impl::inputs(const Observation& obs, StageTimers& timers) {
                     std::to_string(length));
   }
   std::vector<float> h(length * kStateDim);
-  for (size_t i = 0; i < length; ++i) std::copy(obs.history[i].begin(), obs.history[i].end(), h.begin() + i * kStateDim);
+  for (size_t i = 0; i < length; ++i)
+    std::copy(obs.history[i].begin(), obs.history[i].end(), h.begin() + i * kStateDim);
   check_finite(h.data(), h.size(), "history");
   normalize(state.stats.state, h.data(), static_cast<int64_t>(length));
-  in.history = torch::from_blob(h.data(), {1, static_cast<int64_t>(length), kStateDim}, torch::kFloat32)
-                   .clone()
-                   .to(device);
+  in.history =
+      torch::from_blob(h.data(), {1, static_cast<int64_t>(length), kStateDim}, torch::kFloat32).clone().to(device);
 
   if (model->kind == ModelKind::SensVLA) {  // the baseline never reads the cloud
     if (obs.points.size() % 5 != 0) {
@@ -133,9 +133,9 @@ Policy Policy::load(const std::string& checkpoint_dir, const std::string& device
   impl->model->eval();
   const auto& c = impl->state.config;
   auto gen = at::detail::createCPUGenerator(static_cast<uint64_t>(c.flow.noise_seed));
-  impl->noise = at::normal(0.0, 1.0, {1, c.data.chunk_length, kActionDim}, gen,
-                           torch::TensorOptions().dtype(torch::kFloat32))
-                    .to(impl->device);
+  impl->noise =
+      at::normal(0.0, 1.0, {1, c.data.chunk_length, kActionDim}, gen, torch::TensorOptions().dtype(torch::kFloat32))
+          .to(impl->device);
   return Policy(std::move(impl));
 }
 

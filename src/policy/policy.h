@@ -38,11 +38,11 @@ struct RgbImage {
 };
 
 struct Observation {
-  std::optional<RgbImage> front, rear;  // an absent camera is nullopt
-  std::vector<float> points;            // [N, 5] row-major: x, y, z, intensity, time lag (s), lidar_front frame
+  std::optional<RgbImage> front, rear;   // an absent camera is nullopt
+  std::vector<float> points;             // [N, 5] row-major: x, y, z, intensity, time lag (s), lidar_front frame
   std::array<float, kStateDim> state{};  // s(t0), physical units, SPEC §1 order
   std::vector<std::array<float, kStateDim>> history;  // the L states before t0, oldest first
-  std::string prompt;                   // the task text
+  std::string prompt;                                 // the task text
 };
 
 struct ActionChunk {

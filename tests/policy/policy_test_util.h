@@ -11,10 +11,10 @@
 
 #include "core/config.h"
 #include "core/norm_stats.h"
-#include "policy/policy.h"
-#include "test_util.h"
 #include "lidar/encoder.h"
 #include "lidar/encoder_io.h"
+#include "policy/policy.h"
+#include "test_util.h"
 #include "vlm/random_checkpoint.h"
 
 namespace sensvla::policy::testing {
@@ -94,8 +94,8 @@ inline Observation sample_observation(int history_length, uint64_t seed, int64_t
   }
   for (int64_t p = 0; p < points; ++p) {
     float a = 0.37f * static_cast<float>(p);
-    o.points.insert(o.points.end(), {15.0f * std::cos(a), 10.0f * std::sin(a), 0.5f * std::sin(3 * a),
-                                     0.5f, 0.01f * static_cast<float>(p % 50)});
+    o.points.insert(o.points.end(), {15.0f * std::cos(a), 10.0f * std::sin(a), 0.5f * std::sin(3 * a), 0.5f,
+                                     0.01f * static_cast<float>(p % 50)});
   }
   o.prompt = "load the truck from the pile";
   return o;

@@ -170,13 +170,11 @@ TEST(PolicyExpert, CachedKeysValuesEqualRecomputation) {
   auto noise = torch::randn({3, 10, 6});
   int64_t cached_calls = 0, uncached_calls = 0;
   auto cache = e->prepare(ctx);
-  auto cached = integrate(
-      [&](const torch::Tensor& x, const torch::Tensor& t) { return ++cached_calls, e->forward(x, t, cache); }, noise,
-      Solver::Midpoint, 10);
+  auto cached =
+      integrate([&](const torch::Tensor& x, const torch::Tensor& t) { return ++cached_calls, e->forward(x, t, cache); },
+                noise, Solver::Midpoint, 10);
   auto recomputed = integrate(
-      [&](const torch::Tensor& x, const torch::Tensor& t) {
-        return ++uncached_calls, e->forward_uncached(x, t, ctx);
-      },
+      [&](const torch::Tensor& x, const torch::Tensor& t) { return ++uncached_calls, e->forward_uncached(x, t, ctx); },
       noise, Solver::Midpoint, 10);
   EXPECT_EQ(cached_calls, 20);
   EXPECT_EQ(uncached_calls, 20);

@@ -1,8 +1,7 @@
 // Flow matching: targets and loss against their definitions, Beta(2, 5)
 // moments, and the solvers' convergence orders on an analytic field.
-#include <gtest/gtest.h>
-
 #include <ATen/CPUGeneratorImpl.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 
@@ -53,9 +52,7 @@ TEST(PolicyFlow, LossIsTheWeightedSumOfComponentMeans) {
 // dx/dt = (2t + cos t)·x has x(0) = x(1)·exp(−(1 + sin 1)).
 double solver_error(Solver solver, int64_t steps) {
   auto x1 = torch::tensor({1.0, -0.5, 2.0}, torch::kFloat64).view({3, 1});
-  auto field = [](const torch::Tensor& x, const torch::Tensor& t) {
-    return (2 * t + torch::cos(t)).view({-1, 1}) * x;
-  };
+  auto field = [](const torch::Tensor& x, const torch::Tensor& t) { return (2 * t + torch::cos(t)).view({-1, 1}) * x; };
   auto x0 = integrate(field, x1, solver, steps);
   auto exact = x1 * std::exp(-(1.0 + std::sin(1.0)));
   return (x0 - exact).abs().max().item<double>();

@@ -9,7 +9,6 @@
 #include <map>
 
 #include "core/atomic_file.h"
-
 #include "core/error.h"
 #include "core/safetensors.h"
 #include "policy/checkpoint.h"
@@ -258,7 +257,8 @@ struct TinySensVla : ::testing::Test {
     auto in = batch_input(model->vlm->config, 2, 10, seed);
     auto a = torch::rand({3000, 1}) * 6.283;
     auto pts = torch::cat({20 * torch::cos(a), 10 * torch::sin(a), torch::rand({3000, 1}), torch::rand({3000, 1}),
-                           0.4 * torch::rand({3000, 1})}, 1);
+                           0.4 * torch::rand({3000, 1})},
+                          1);
     in.points = pts;
     in.point_batch = (torch::arange(3000) % 2).to(torch::kInt64);
     return in;

@@ -8,7 +8,6 @@
 #include <thread>
 
 #include "core/atomic_file.h"
-
 #include "core/error.h"
 #include "policy/checkpoint.h"
 #include "policy/model.h"
@@ -126,8 +125,7 @@ TEST_F(TinyPolicy, ConcurrentCallsAreSerialisedAndGiveTheSameChunks) {
   std::vector<ActionChunk> serial = {policy.act(obs[0]), policy.act(obs[1])};
   std::vector<ActionChunk> parallel(4);
   std::vector<std::thread> threads;
-  for (size_t i = 0; i < parallel.size(); ++i)
-    threads.emplace_back([&, i] { parallel[i] = policy.act(obs[i % 2]); });
+  for (size_t i = 0; i < parallel.size(); ++i) threads.emplace_back([&, i] { parallel[i] = policy.act(obs[i % 2]); });
   for (auto& t : threads) t.join();
   for (size_t i = 0; i < parallel.size(); ++i) EXPECT_TRUE(same(parallel[i], serial[i % 2])) << i;
 }

@@ -3,7 +3,6 @@
 // all-masked attention rows stay finite under the fused kernels, and the
 // bf16 backbone path runs.
 #include <gtest/gtest.h>
-
 #include <torch/cuda.h>
 
 #include "policy/checkpoint.h"
