@@ -13,3 +13,5 @@ endforeach()
 target_link_libraries(sensvla PRIVATE CLI11::CLI11)
 target_precompile_headers(sensvla REUSE_FROM sensvla_pch)
 sensvla_warnings(sensvla)
+# Commands that never include torch compile without the torch PCH (seconds, not ~10 s).
+set_source_files_properties(cmd_bench.cpp cmd_compare.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
