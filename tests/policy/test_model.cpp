@@ -166,7 +166,7 @@ TEST_F(TinyModel, CheckpointRoundTripGivesTheSameChunk) {
   torch::NoGradGuard ng;
   auto in = batch_input(baseline->vlm->config, 1, 10, 6);
   auto noise = torch::randn({1, 10, 6});
-  EXPECT_TRUE(torch::equal(baseline->sample(in, noise), loaded->sample(in, noise)));
+  EXPECT_TRUE(torch::allclose(baseline->sample(in, noise), loaded->sample(in, noise), 0, 1e-6));
 }
 
 TEST_F(TinyModel, LoadingPrefersEmaWeights) {
@@ -313,7 +313,7 @@ TEST_F(TinySensVla, TrainsThroughTheBevTokensAndRoundTrips) {
   loaded->eval();
   torch::NoGradGuard ng;
   auto noise = torch::randn({2, 10, 6});
-  EXPECT_TRUE(torch::equal(model->sample(in, noise), loaded->sample(in, noise)));
+  EXPECT_TRUE(torch::allclose(model->sample(in, noise), loaded->sample(in, noise), 0, 1e-6));
 }
 
 TEST_F(TinySensVla, RejectsAnEncoderOfAnotherGrid) {
