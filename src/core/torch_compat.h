@@ -25,23 +25,31 @@ constexpr bool kHasFusedAttention = SENSVLA_TORCH2;
 inline torch::Tensor plain_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                      const std::optional<torch::Tensor>& mask, bool causal, double scale) {
   auto scores = torch::matmul(q.to(torch::kFloat32), k.to(torch::kFloat32).transpose(-2, -1)) * scale;
+  // Masked scores get the lowest finite float, not -inf: a row whose keys
+  // are all masked (a padding query) then has a finite softmax and finite
+  // gradients, and is zeroed below so it attends nothing. With -inf its
+  // softmax is NaN, and so is every gradient flowing back through it.
+  const float lowest = std::numeric_limits<float>::lowest();
+  torch::Tensor allowed;  // bool, broadcastable to scores; undefined = everything allowed
   if (causal) {
     int64_t tq = q.size(-2), tk = k.size(-2);
     // Query i sees keys up to i + (tk - tq): the usual alignment for a
     // query block at the end of the key sequence.
-    auto allowed = torch::ones({tq, tk}, q.options().dtype(torch::kBool)).tril(tk - tq);
-    scores = scores.masked_fill(allowed.logical_not(), -std::numeric_limits<float>::infinity());
+    allowed = torch::ones({tq, tk}, q.options().dtype(torch::kBool)).tril(tk - tq);
   }
   if (mask.has_value()) {
     if (mask->scalar_type() == torch::kBool) {
-      scores = scores.masked_fill(mask->logical_not(), -std::numeric_limits<float>::infinity());
+      allowed = allowed.defined() ? allowed.logical_and(*mask) : *mask;
     } else {
       scores = scores + mask->to(torch::kFloat32);
     }
   }
+  if (allowed.defined()) scores = scores.masked_fill(allowed.logical_not(), lowest);
   auto probs = torch::softmax(scores, -1);
-  // A row with every key masked gives NaN; define it as attending nothing.
-  probs = torch::nan_to_num(probs, 0.0);
+  // Rows with no allowed key attend nothing.
+  if (allowed.defined()) probs = probs * allowed.any(-1, /*keepdim=*/true).to(torch::kFloat32);
+  // An additive mask of -inf over a whole row still gives NaN: define it as zero.
+  if (mask.has_value() && mask->scalar_type() != torch::kBool) probs = torch::nan_to_num(probs, 0.0);
   return torch::matmul(probs, v.to(torch::kFloat32)).to(q.scalar_type());
 }
 

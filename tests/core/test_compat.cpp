@@ -58,6 +58,25 @@ TEST(Compat, PlainAttentionMatchesNaiveLoops) {
                               1e-5, 1e-5));
 }
 
+// A query whose keys are all masked (a padding row) attends nothing, and
+// gradients through it stay finite (with -inf scores they were NaN, which
+// reached LoRA weights once LoRA trained on batches of unequal prompts).
+TEST(Compat, FullyMaskedRowIsZeroWithFiniteGradients) {
+  torch::manual_seed(2);
+  auto q = torch::randn({1, 2, 3, 8}, torch::requires_grad()), k = torch::randn({1, 2, 4, 8}, torch::requires_grad());
+  auto v = torch::randn({1, 2, 4, 8}, torch::requires_grad());
+  auto mask = torch::ones({1, 1, 3, 4}, torch::kBool);
+  mask.index_put_({0, 0, 1}, false);  // query 1 sees no key
+  auto out = compat::plain_attention(q, k, v, mask, false, 0.35);
+  EXPECT_EQ(out.index({0, torch::indexing::Slice(), 1}).abs().max().item<float>(), 0.0f);
+  out.sum().backward();
+  for (const auto& t : {q, k, v}) EXPECT_TRUE(torch::isfinite(t.grad()).all().item<bool>());
+  // The same with causal masking on top.
+  q.mutable_grad() = torch::Tensor();
+  compat::plain_attention(q, k, v, mask, true, 0.35).sum().backward();
+  EXPECT_TRUE(torch::isfinite(q.grad()).all().item<bool>());
+}
+
 TEST(Compat, FusedAttentionAgreesWithPlain) {
   torch::manual_seed(1);
   auto q = torch::randn({1, 4, 6, 16}), k = torch::randn({1, 4, 6, 16}), v = torch::randn({1, 4, 6, 16});
