@@ -1,5 +1,6 @@
 # sensvla_train: the training recipe of SPEC §6 — optimizer with named groups,
-# schedule, EMA, atomic checkpoint directories, metrics log.
+# schedule, EMA, atomic checkpoint directories, metrics log, data-parallel
+# ranks, and the loop that ties them to the dataset and the policy model.
 sensvla_library(sensvla_train TORCH
   SOURCES
     adamw.cpp
@@ -9,3 +10,7 @@ sensvla_library(sensvla_train TORCH
     lr_schedule.cpp
     metrics_log.cpp
   DEPS sensvla_core)
+if(TARGET sensvla_data AND TARGET sensvla_policy AND TARGET sensvla_viz)
+  target_sources(sensvla_train PRIVATE batch_input.cpp trainer.cpp)
+  target_link_libraries(sensvla_train PUBLIC sensvla_data sensvla_policy sensvla_text sensvla_viz)
+endif()

@@ -7,3 +7,9 @@ target_precompile_headers(train_dist_worker REUSE_FROM sensvla_pch)
 sensvla_warnings(train_dist_worker)
 sensvla_test(test_distributed TORCH SOURCES test_distributed.cpp DEPS sensvla_train LABELS unit)
 add_dependencies(test_distributed train_dist_worker)
+# The loop end to end on hand-built recordings (tests/data fixtures) and a tiny random VLM.
+if(TARGET sensvla_data_fixtures AND TARGET sensvla_policy)
+  sensvla_test(test_trainer TORCH SOURCES test_trainer.cpp
+    DEPS sensvla_train sensvla_data_fixtures LABELS unit TIMEOUT 900)
+  target_include_directories(test_trainer PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
+endif()

@@ -1,0 +1,447 @@
+// The training loop (see trainer.h). Structure: Trainer::setup builds the
+// dataset, statistics, model and optimizer; train_step does one optimizer
+// step over grad_accum batches; evaluate runs validation with the EMA
+// weights; save_checkpoint / resume write and read RUN_DIR.
+#include "train/trainer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "core/progress.h"
+#include "core/safetensors.h"
+#include "core/timer.h"
+#include "data/dataset.h"
+#include "data/loader.h"
+#include "policy/checkpoint.h"
+#include "policy/model.h"
+#include "text/tokenizer.h"
+#include "train/adamw.h"
+#include "train/batch_input.h"
+#include "train/checkpoint_dir.h"
+#include "train/distributed.h"
+#include "train/ema.h"
+#include "train/lr_schedule.h"
+#include "train/metrics_log.h"
+#include "viz/plot.h"
+
+namespace sensvla::train {
+namespace fs = std::filesystem;
+
+namespace {
+
+// SPEC §6 groups: LoRA; the BEV resampler (latents and its attention
+// layers); everything else trainable (expert, BEV heads = projection and
+// positional embedding, context projection, history encoder, state MLP).
+std::string group_of(const std::string& name) {
+  if (name.find("lora_") != std::string::npos) return "lora";
+  if (name.rfind("bev_tokenizer.", 0) == 0) {
+    const std::string rest = name.substr(14);
+    if (rest.rfind("latents", 0) == 0 || rest.rfind("layers.", 0) == 0 || rest.rfind("norm_out.", 0) == 0)
+      return "bev_resampler";
+  }
+  return "expert";
+}
+
+std::vector<ParamGroup> make_groups(policy::PolicyModelImpl& model, const TrainConfig& t) {
+  std::map<std::string, ParamGroup> by_name = {{"expert", {"expert", t.lr_expert, t.weight_decay, {}, {}}},
+                                               {"bev_resampler", {"bev_resampler", t.lr_bev_resampler, t.weight_decay, {}, {}}},
+                                               {"lora", {"lora", t.lr_lora, t.weight_decay, {}, {}}}};
+  for (auto& [name, p] : model.policy_parameters()) {
+    auto& g = by_name.at(group_of(name));
+    g.names.push_back(name);
+    g.params.push_back(p);
+  }
+  std::vector<ParamGroup> groups;
+  for (const char* n : {"expert", "bev_resampler", "lora"})
+    if (!by_name.at(n).params.empty()) groups.push_back(std::move(by_name.at(n)));
+  return groups;
+}
+
+// `ema/<name>` -> `<name>` (the policy checkpoint's EMA naming).
+std::vector<std::pair<std::string, torch::Tensor>> ema_for_checkpoint(const Ema& ema) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (auto& [k, v] : ema.state_tensors()) out.emplace_back(k.substr(4), v);
+  return out;
+}
+
+// The first key (dotted path) where two config documents differ, with both values.
+std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, const std::string& path = "") {
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      const std::string at = path.empty() ? k : path + "." + k;
+      if (!b.contains(k)) return at + ": only in the checkpoint";
+      std::string d = first_difference(v, b[k], at);
+      if (!d.empty()) return d;
+    }
+    for (const auto& [k, v] : b.items())
+      if (!a.contains(k)) return (path.empty() ? k : path + "." + k) + ": not in the checkpoint";
+    return "";
+  }
+  return a == b ? "" : path + ": checkpoint " + a.dump() + ", now " + b.dump();
+}
+
+std::string abs_path(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
+
+struct Validation {
+  double flow_loss = 0;
+  std::array<double, kActionDim> rmse_z{};
+  double agg_z = 0;
+  int64_t samples = 0;
+};
+
+class Trainer {
+ public:
+  explicit Trainer(const TrainOptions& o) : options_(o), config_(o.config) {}
+
+  nlohmann::json run();
+
+ private:
+  void setup();
+  void resume();
+  double train_step(int64_t* samples);
+  Validation evaluate();
+  void save_checkpoint(const Validation* validation);
+  void write_loss_png() const;
+  void set_lora_frozen(bool frozen);
+  std::unique_ptr<data::Loader> make_loader(data::Split split, data::LoaderPosition position) const;
+  bool rank0() const { return !dp_ || dp_->rank() == 0; }
+
+  TrainOptions options_;
+  Config config_;
+  policy::ModelKind kind_ = policy::ModelKind::SensVLA;
+  std::unique_ptr<data::Dataset> dataset_;
+  std::shared_ptr<NormStats> stats_;
+  std::unique_ptr<text::Tokenizer> tokenizer_;
+  policy::PolicyModel model_{nullptr};
+  std::unique_ptr<AdamW> optimizer_;
+  std::unique_ptr<Ema> ema_;
+  std::unique_ptr<DataParallel> dp_;
+  std::unique_ptr<MetricsLog> metrics_;
+  std::unique_ptr<data::Loader> loader_;
+  std::vector<torch::Tensor> trainable_;
+  LrSchedule schedule_;
+  int64_t steps_per_epoch_ = 1, total_steps_ = 1, step_ = 0;
+  double best_val_ = std::numeric_limits<double>::infinity();
+  std::vector<double> loss_steps_, losses_, val_steps_, val_losses_;
+};
+
+std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::LoaderPosition position) const {
+  data::LoaderOptions lo;
+  lo.split = split;
+  lo.batch_size = config_.train.batch_size;
+  lo.workers = options_.workers;
+  lo.shuffle = split == data::Split::Train;
+  lo.seed = static_cast<uint64_t>(config_.train.seed);
+  lo.rank = split == data::Split::Train && dp_ ? dp_->rank() : 0;
+  lo.world_size = split == data::Split::Train && dp_ ? dp_->world_size() : 1;
+  lo.drop_last = split == data::Split::Train;
+  lo.with_lidar = kind_ == policy::ModelKind::SensVLA;
+  lo.transforms.image_width = options_.image_width;
+  lo.transforms.image_height = options_.image_height;
+  if (split == data::Split::Train) {
+    lo.transforms.history_step_dropout = config_.train.history_step_dropout;
+    lo.transforms.history_full_dropout = config_.train.history_full_dropout;
+  }
+  return std::make_unique<data::Loader>(*dataset_, stats_, lo, position);
+}
+
+void Trainer::setup() {
+  kind_ = policy::parse_model_kind(options_.model);
+  if (options_.threads > 0) torch::set_num_threads(options_.threads);
+  DistEnv env = dist_env_from_environment();
+  if (env.enabled()) dp_ = std::make_unique<DataParallel>(env, torch::kCPU);
+  const std::string vlm_dir = abs_path(options_.vlm_dir.empty() ? config_.vlm.checkpoint : options_.vlm_dir);
+  if (vlm_dir.empty()) throw_bad_input("no VLM checkpoint: pass --vlm DIR or set vlm.checkpoint in the config");
+  config_.vlm.checkpoint = vlm_dir;
+  if (kind_ == policy::ModelKind::SensVLA && options_.bev_encoder_dir.empty())
+    throw_bad_input("--bev-encoder DIR is required for the sensvla model (the frozen PointPillars encoder)");
+  const std::string tokenizer_path = vlm_dir + "/tokenizer.json";
+  if (!fs::exists(tokenizer_path)) throw_bad_input(tokenizer_path + ": missing (the VLM checkpoint's tokenizer)");
+  tokenizer_ = text::Tokenizer::load(tokenizer_path);
+
+  data::DatasetOptions dopt;
+  dopt.dir = options_.data_dir;
+  dopt.config = config_.data;
+  dopt.quiet = options_.quiet;
+  dopt.split_file = options_.split_file;
+  dataset_ = std::make_unique<data::Dataset>(dopt);
+  if (dataset_->samples(data::Split::Train).empty())
+    throw_bad_input(options_.data_dir + ": no usable training samples (see `sensvla index --data " +
+                    options_.data_dir + "`)");
+  stats_ = std::make_shared<NormStats>(dataset_->compute_stats());
+
+  torch::manual_seed(static_cast<uint64_t>(config_.train.seed));
+  model_ = policy::build_policy_model(config_, kind_, torch::kCPU, vlm_dir, abs_path(options_.bev_encoder_dir));
+  model_->train();
+  if (model_->bev_encoder) model_->bev_encoder->eval();  // frozen: BatchNorm keeps its statistics
+  optimizer_ = std::make_unique<AdamW>(make_groups(*model_, config_.train));
+  std::vector<std::string> names;
+  for (const auto& g : optimizer_->groups()) {
+    names.insert(names.end(), g.names.begin(), g.names.end());
+    trainable_.insert(trainable_.end(), g.params.begin(), g.params.end());
+  }
+  ema_ = std::make_unique<Ema>(names, trainable_, config_.train.ema_decay);
+  if (dp_) dp_->broadcast(trainable_);
+
+  const int64_t world = dp_ ? dp_->world_size() : 1;
+  const int64_t batches = make_loader(data::Split::Train, {})->batches_per_epoch();
+  if (batches < config_.train.grad_accum)
+    throw_bad_input(options_.data_dir + ": " + std::to_string(batches) + " training batches per epoch (rank share of " +
+                    std::to_string(world) + "), fewer than grad_accum = " + std::to_string(config_.train.grad_accum));
+  steps_per_epoch_ = batches / config_.train.grad_accum;
+  total_steps_ = steps_per_epoch_ * config_.train.epochs;
+  if (options_.max_steps > 0) total_steps_ = std::min(total_steps_, options_.max_steps);
+  schedule_ = {total_steps_, config_.train.warmup_fraction};
+}
+
+void Trainer::set_lora_frozen(bool frozen) {
+  for (const auto& g : optimizer_->groups()) {
+    if (g.name != "lora" || optimizer_->frozen("lora") == frozen) continue;
+    optimizer_->set_frozen("lora", frozen);
+    for (const auto& p : g.params) p.requires_grad_(!frozen);
+  }
+}
+
+double Trainer::train_step(int64_t* samples) {
+  // Reseed per step: the same step draws the same dropout and flow noise
+  // whether or not the run was resumed in between.
+  torch::manual_seed(static_cast<uint64_t>(config_.train.seed) * 1000003ull + static_cast<uint64_t>(step_));
+  const int accum = config_.train.grad_accum;
+  double loss_sum = 0;
+  for (int micro = 0; micro < accum; ++micro) {
+    std::optional<data::Batch> batch = loader_->next();
+    if (!batch) throw_internal("training loader ran out of batches inside an epoch");
+    policy::ModelInput in = model_input(*batch, *tokenizer_, *model_);
+    if (kind_ == policy::ModelKind::SensVLA && config_.bev.token_dropout > 0) {
+      in.bev_keep = torch::rand({batch->size(), config_.bev.tokens}) >= config_.bev.token_dropout;
+    }
+    torch::Tensor loss = model_->loss(in, batch->actions.to(model_->device())) / double(accum);
+    loss.backward();
+    loss_sum += loss.item<double>();
+    *samples += batch->size();
+  }
+  if (dp_) {
+    dp_->average_gradients(trainable_);
+    loss_sum = dp_->sum(loss_sum) / dp_->world_size();
+  }
+  return loss_sum;
+}
+
+Validation Trainer::evaluate() {
+  Validation v;
+  ema_->swap();
+  model_->eval();
+  {
+    torch::NoGradGuard no_grad;
+    auto loader = make_loader(data::Split::Val, {});
+    std::array<double, kActionDim> se{};
+    int64_t batches = 0;
+    for (std::optional<data::Batch> batch; (batch = loader->next());) {
+      if (options_.val_batches > 0 && batches >= options_.val_batches) break;
+      policy::ModelInput in = model_input(*batch, *tokenizer_, *model_);
+      auto actions = batch->actions.to(model_->device());
+      // Fixed noise per validation batch: the figure moves only when the weights do.
+      auto gen = at::detail::createCPUGenerator(static_cast<uint64_t>(config_.flow.noise_seed) + uint64_t(batches));
+      v.flow_loss += model_->loss(in, actions, gen).item<double>() * double(batch->size());
+      auto noise = at::normal(0.0, 1.0, actions.sizes(), gen, actions.options());
+      auto err = (model_->sample(in, noise) - actions).pow(2).sum(at::IntArrayRef({0, 1}));  // [6]
+      for (int d = 0; d < kActionDim; ++d) se[d] += err[d].item<double>();
+      v.samples += batch->size();
+      ++batches;
+    }
+    if (v.samples > 0) {
+      v.flow_loss /= double(v.samples);
+      for (int d = 0; d < kActionDim; ++d) {
+        v.rmse_z[d] = std::sqrt(se[d] / double(v.samples * config_.data.chunk_length));
+        v.agg_z += v.rmse_z[d] / kActionDim;
+      }
+    }
+  }
+  ema_->swap();
+  model_->train();
+  if (model_->bev_encoder) model_->bev_encoder->eval();
+  return v;
+}
+
+void Trainer::save_checkpoint(const Validation* validation) {
+  if (!rank0()) return;
+  const auto position = loader_->position();
+  nlohmann::json trainer = {{"step", step_},
+                            {"total_steps", total_steps_},
+                            {"steps_per_epoch", steps_per_epoch_},
+                            {"loader", {{"epoch", position.epoch}, {"batch", position.batch}}},
+                            {"optimizer", optimizer_->state_json()},
+                            {"ema_updates", ema_->updates()},
+                            {"best_val_agg_z", std::isfinite(best_val_) ? nlohmann::json(best_val_) : nlohmann::json()},
+                            {"schedule", {{"total_steps", schedule_.total_steps}, {"warmup_fraction", schedule_.warmup_fraction}}}};
+  const std::string name = "step-" + std::to_string(step_);
+  write_checkpoint_dir(options_.run_dir, name, [&](const std::string& staging) {
+    policy::SaveOptions so;
+    so.ema = ema_for_checkpoint(*ema_);
+    so.bev_encoder_dir = abs_path(options_.bev_encoder_dir);
+    so.extra = {{"trainer", trainer}};
+    policy::save_policy_checkpoint(model_, *stats_, staging, so);
+    std::vector<NamedTensor> tensors;
+    for (auto& [k, v] : optimizer_->state_tensors()) tensors.push_back({k, v.contiguous()});
+    save_safetensors(staging + "/optimizer.safetensors", tensors);
+  });
+  copy_checkpoint_dir(options_.run_dir, name, "last");
+  if (validation != nullptr && validation->samples > 0 && validation->agg_z < best_val_) {
+    best_val_ = validation->agg_z;
+    copy_checkpoint_dir(options_.run_dir, name, "best");
+  }
+  prune_step_checkpoints(options_.run_dir, config_.train.keep_last);
+}
+
+void Trainer::resume() {
+  recover_checkpoints(options_.run_dir);
+  const std::string last = options_.run_dir + "/last";
+  if (!fs::exists(last + "/state.json")) throw_bad_input(last + ": no checkpoint to resume from");
+  policy::PolicyState state = policy::read_policy_state(last);
+  const std::string diff = first_difference(nlohmann::json::parse(config_to_json(state.config)),
+                                            nlohmann::json::parse(config_to_json(config_)));
+  if (!diff.empty()) throw_bad_input(last + "/state.json: config differs from the run's (" + diff + ")");
+  if (policy::model_kind_name(state.kind) != std::string(policy::model_kind_name(kind_)))
+    throw_bad_input(last + "/state.json: the run trains '" + policy::model_kind_name(state.kind) + "', not '" +
+                    options_.model + "'");
+  const auto& t = state.json.at("trainer");
+  *stats_ = state.stats;
+  policy::load_policy_weights(model_, last + "/weights.safetensors", /*prefer_ema=*/false);
+  auto weights = SafetensorsFile::open(last + "/weights.safetensors");
+  std::map<std::string, torch::Tensor> ema;
+  for (const auto& n : weights->names())
+    if (n.rfind("ema.", 0) == 0) ema["ema/" + n.substr(4)] = weights->tensor(n);
+  ema_->load_state(ema, t.at("ema_updates").get<int64_t>(), last + "/weights.safetensors");
+  auto opt = SafetensorsFile::open(last + "/optimizer.safetensors");
+  std::map<std::string, torch::Tensor> opt_tensors;
+  for (const auto& n : opt->names()) opt_tensors[n] = opt->tensor(n);
+  optimizer_->load_state(opt_tensors, t.at("optimizer"), last + "/optimizer.safetensors");
+  for (const auto& g : optimizer_->groups())
+    for (const auto& p : g.params) p.requires_grad_(!optimizer_->frozen(g.name));
+  step_ = t.at("step").get<int64_t>();
+  // The run's length is part of the run: the schedule continues as saved.
+  total_steps_ = t.at("total_steps").get<int64_t>();
+  schedule_ = {total_steps_, t.at("schedule").at("warmup_fraction").get<double>()};
+  if (!t.at("best_val_agg_z").is_null()) best_val_ = t.at("best_val_agg_z").get<double>();
+  loader_ = make_loader(data::Split::Train,
+                        {t.at("loader").at("epoch").get<int64_t>(), t.at("loader").at("batch").get<int64_t>()});
+  SENSVLA_LOG(Info) << "resumed " << last << " at step " << step_;
+}
+
+void Trainer::write_loss_png() const {
+  viz::Chart chart;
+  chart.title = std::string("sensvla train: ") + options_.model;
+  chart.x.label = "optimizer step";
+  chart.y.label = "flow loss";
+  chart.y.log = true;
+  chart.series.push_back({"train", loss_steps_, losses_, viz::colors::kBlue, 1, false});
+  chart.series.push_back({"validation (EMA)", val_steps_, val_losses_, viz::colors::kOrange, 2, true});
+  viz::save_chart_png(chart, options_.run_dir + "/loss.png");
+}
+
+nlohmann::json Trainer::run() {
+  Stopwatch clock;
+  setup();
+  fs::create_directories(options_.run_dir);
+  if (options_.resume) {
+    resume();
+  } else {
+    if (fs::exists(options_.run_dir + "/last")) {
+      throw_bad_input(options_.run_dir + ": already holds a run (last/); pass --resume to continue it or choose another --out");
+    }
+    loader_ = make_loader(data::Split::Train, {});
+  }
+  if (rank0()) metrics_ = std::make_unique<MetricsLog>(options_.run_dir + "/metrics.jsonl", options_.resume ? step_ : -1);
+  if (options_.resume && rank0()) {  // the curve so far, from the log
+    std::istringstream in(read_file(options_.run_dir + "/metrics.jsonl"));
+    for (std::string line; std::getline(in, line);) {
+      auto j = nlohmann::json::parse(line, nullptr, false);
+      if (j.is_discarded()) continue;
+      if (j.contains("loss")) loss_steps_.push_back(j["step"].get<double>()), losses_.push_back(j["loss"].get<double>());
+      if (j.contains("val_flow_loss"))
+        val_steps_.push_back(j["step"].get<double>()), val_losses_.push_back(j["val_flow_loss"].get<double>());
+    }
+  }
+  ProgressOptions po;
+  po.unit = "step";
+  po.quiet = options_.quiet || !rank0();
+  Progress progress("train " + options_.model, total_steps_, po);
+  progress.set(step_);
+  double last_loss = 0;
+  int64_t total_samples = 0;
+  while (step_ < total_steps_ && (options_.stop_after <= 0 || step_ < options_.stop_after)) {
+    const int64_t epoch = step_ / steps_per_epoch_;
+    // An epoch is steps_per_epoch optimizer steps; batches left over when
+    // the epoch's batch count is not a multiple of grad_accum are skipped.
+    if (step_ % steps_per_epoch_ == 0 && (loader_->position().epoch != epoch || loader_->position().batch != 0)) {
+      loader_ = make_loader(data::Split::Train, {epoch, 0});
+    }
+    set_lora_frozen(epoch < config_.train.lora_freeze_epochs);
+    Stopwatch step_clock;
+    int64_t samples = 0;
+    last_loss = train_step(&samples);
+    const double grad_norm = torch::nn::utils::clip_grad_norm_(trainable_, options_.grad_clip);
+    const double factor = schedule_.factor(step_);
+    optimizer_->step(factor);
+    optimizer_->zero_grad();
+    ema_->update();
+    ++step_;
+    total_samples += samples;
+    const double rate = double(samples * (dp_ ? dp_->world_size() : 1)) / std::max(step_clock.seconds(), 1e-9);
+    nlohmann::json lr = nlohmann::json::object();
+    for (const auto& g : optimizer_->groups()) lr[g.name] = optimizer_->current_lr(g.name, factor);
+    if (metrics_)
+      metrics_->append({{"step", step_}, {"epoch", epoch}, {"loss", last_loss}, {"lr", lr},
+                        {"grad_norm", grad_norm}, {"samples_per_s", rate}});
+    loss_steps_.push_back(double(step_));
+    losses_.push_back(last_loss);
+    char postfix[96];
+    std::snprintf(postfix, sizeof postfix, "loss %.4f lr %.2e %.1f samples/s", last_loss, lr["expert"].get<double>(), rate);
+    progress.set_postfix(postfix);
+    progress.advance();
+
+    const bool epoch_end = step_ % steps_per_epoch_ == 0 || step_ == total_steps_;
+    const bool val_now = epoch_end || (options_.val_every > 0 && step_ % options_.val_every == 0);
+    if (val_now) {
+      Validation v = evaluate();
+      if (metrics_) {
+        nlohmann::json rmse = nlohmann::json::object();
+        for (int d = 0; d < kActionDim; ++d) rmse[kActionNames[d]] = v.rmse_z[d];
+        metrics_->append({{"step", step_}, {"epoch", epoch}, {"val_flow_loss", v.flow_loss}, {"val_rmse_z", rmse},
+                          {"val_agg_z", v.agg_z}, {"val_samples", v.samples}});
+      }
+      val_steps_.push_back(double(step_));
+      val_losses_.push_back(v.flow_loss);
+      save_checkpoint(&v);
+      if (rank0()) write_loss_png();
+    }
+    if (dp_) dp_->barrier();
+  }
+  progress.finish();
+  return {{"steps", step_},
+          {"epochs", double(step_) / double(steps_per_epoch_)},
+          {"final_loss", last_loss},
+          {"best_val_agg_z", std::isfinite(best_val_) ? nlohmann::json(best_val_) : nlohmann::json()},
+          {"run_dir", options_.run_dir},
+          {"seconds", clock.seconds()},
+          {"samples_per_s", double(total_samples) / std::max(clock.seconds(), 1e-9)}};
+}
+
+}  // namespace
+
+nlohmann::json train(const TrainOptions& options) {
+  Trainer trainer(options);
+  return trainer.run();
+}
+
+}  // namespace sensvla::train
