@@ -88,4 +88,13 @@ inline RunResult run(const std::string& command, const std::string& stdin_text =
 inline std::string sensvla_binary() { return std::string(SENSVLA_BINARY_DIR) + "/apps/sensvla/sensvla"; }
 inline std::string source_path(const std::string& relative) { return std::string(SENSVLA_SOURCE_DIR) + "/" + relative; }
 
+// node and the pinned MCAP reference packages (third_party/npm) are present:
+// the interop tests skip themselves otherwise. Checked once per process.
+inline bool have_mcap_node() {
+  static const bool ok = run("node --version").exit_code == 0 &&
+                         std::filesystem::exists(source_path("third_party/npm/node_modules/@mcap/core")) &&
+                         std::filesystem::exists(source_path("third_party/npm/node_modules/@foxglove/rosmsg2-serialization"));
+  return ok;
+}
+
 }  // namespace sensvla::testing

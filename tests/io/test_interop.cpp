@@ -25,12 +25,7 @@ using sensvla::testing::run;
 using sensvla::testing::source_path;
 using sensvla::testing::TempDir;
 
-bool have_node() {
-  static const bool ok = run("node --version").exit_code == 0 &&
-                         std::filesystem::exists(source_path("third_party/npm/node_modules/@mcap/core")) &&
-                         std::filesystem::exists(source_path("third_party/npm/node_modules/@foxglove/rosmsg2-serialization"));
-  return ok;
-}
+bool have_node() { return sensvla::testing::have_mcap_node(); }
 
 #define REQUIRE_NODE() \
   if (!have_node()) GTEST_SKIP() << "node or third_party/npm/node_modules missing (run scripts/setup.sh)"
