@@ -12,6 +12,9 @@
 
 namespace sensvla::eval {
 
+std::string sample_id(const std::string& sequence, int64_t t0_ns) { return sequence + "@" + std::to_string(t0_ns); }
+
+
 const std::array<const char*, kActionDim> kComponentKeys = {"vx", "steer", "dx", "dy", "arm_rate", "bucket_rate"};
 
 namespace {

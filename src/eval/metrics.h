@@ -19,6 +19,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -35,6 +36,10 @@ using Chunk = std::array<std::array<double, kActionDim>, kChunk>;
 // Metric keys of the six components, in SPEC order, then the displacement.
 extern const std::array<const char*, kActionDim> kComponentKeys;  // vx steer dx dy arm_rate bucket_rate
 constexpr const char* kDisplacementKey = "dx+dy";
+
+// The id of a sample in predictions.jsonl, viz and reports:
+// "<sequence>@<t0 in ns>", e.g. "seq_0003@12400000000".
+std::string sample_id(const std::string& sequence, int64_t t0_ns);
 
 struct PredictionRecord {
   std::string sample;      // sample id
