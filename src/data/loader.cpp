@@ -112,6 +112,11 @@ Loader::Loader(const Dataset& dataset, std::shared_ptr<const NormStats> stats, L
   if (o.world_size < 1 || o.rank < 0 || o.rank >= o.world_size)
     throw_bad_input("loader: rank " + std::to_string(o.rank) + " is outside world_size " + std::to_string(o.world_size));
   refs_ = dataset_.samples(o.split);
+  if (o.stride > 1) {  // every stride-th sample of the split, in order
+    std::vector<SampleRef> kept;
+    for (size_t i = 0; i < refs_.size(); i += static_cast<size_t>(o.stride)) kept.push_back(refs_[i]);
+    refs_ = std::move(kept);
+  }
   pipeline_ = make_pipeline(o.transforms, stats_);
   if (position_.batch < 0 || position_.batch > batches_per_epoch())
     throw_bad_input("loader: resume position batch " + std::to_string(position_.batch) + " is outside the epoch's " +

@@ -64,6 +64,7 @@ struct LoaderOptions {
   int rank = 0, world_size = 1;
   bool drop_last = true;
   bool with_lidar = true;  // false for the baseline model (no lidar loaded)
+  int64_t stride = 1;      // > 1: only every stride-th sample of the split (evaluation subsampling)
   TransformOptions transforms;
 };
 

@@ -32,6 +32,20 @@ double quantile(const std::vector<float>& sorted, double q) {
   return static_cast<double>(sorted[lo]) + u * (static_cast<double>(sorted[hi]) - sorted[lo]);
 }
 
+double std_floor(const std::string& name) {
+  auto ends_with = [&](const char* suffix) {
+    const size_t n = std::char_traits<char>::length(suffix);
+    return name.size() >= n && name.compare(name.size() - n, n, suffix) == 0;
+  };
+  if (name == "vx") return 0.05;                                     // m/s
+  if (name == "yaw_rate" || name == "arm_rate" || name == "bucket_rate") return 0.01;  // rad/s
+  if (name == "steer") return 0.01;                                  // rad
+  if (name == "dx" || name == "dy") return 0.01;                     // m per step
+  if (ends_with("_ax") || ends_with("_ay") || ends_with("_az")) return 0.05;  // m/s^2
+  if (ends_with("_wx") || ends_with("_wy") || ends_with("_wz")) return 0.01;  // rad/s
+  return kMinStd;
+}
+
 ComponentStats StatsAccumulator::finish(const std::string& what) const {
   if (count_ == 0) throw_bad_input(what + ": no training samples to compute normalisation statistics from");
   ComponentStats s;
@@ -41,8 +55,8 @@ ComponentStats StatsAccumulator::finish(const std::string& what) const {
     std::vector<float> v = values_[c];
     std::sort(v.begin(), v.end());
     s.mean.push_back(mean_[c]);
-    // Population std; a constant component gets kMinStd so z-scores stay finite.
-    s.std.push_back(std::max(std::sqrt(m2_[c] / static_cast<double>(count_)), kMinStd));
+    // Population std, floored at the component's physical resolution.
+    s.std.push_back(std::max(std::sqrt(m2_[c] / static_cast<double>(count_)), std_floor(names_[c])));
     s.min.push_back(v.front());
     s.max.push_back(v.back());
     s.q01.push_back(quantile(v, 0.01));

@@ -4,7 +4,14 @@
 // order statistics, numpy's default), producing core/norm_stats.h's
 // NormStats. State statistics take s(t0) of each sample (the history holds
 // the same states again, shifted); action statistics take every step of
-// every chunk, so action `count` is samples * A. Torch-free.
+// every chunk, so action `count` is samples * A.
+//
+// std is floored per component at a physical resolution (std_floor): a
+// component that barely varies in the training split (an IMU axis on flat
+// ground, the boom in a driving-only dataset) would otherwise be divided by
+// a near-zero std, turning sensor noise into z-scores of 1e5 and more; that
+// blows up gradients (the history encoder's reached 1e29 on hand-built
+// recordings) and makes the loss meaningless. Torch-free.
 #pragma once
 
 #include <string>
@@ -13,6 +20,11 @@
 #include "core/norm_stats.h"
 
 namespace sensvla::data {
+
+// The smallest std a component is given (its unit's resolution: 0.05 m/s,
+// 0.01 rad/s, 0.05 m/s^2, 0.01 rad, 0.01 m), by component name
+// (kStateNames / kActionNames); kMinStd for an unknown name.
+double std_floor(const std::string& name);
 
 class StatsAccumulator {
  public:

@@ -116,7 +116,11 @@ std::string table2_markdown(const std::vector<ModelMetrics>& models) {
   for (size_t i = 0; i < models.size(); ++i) s << "---:|---:|";
   s << "\n";
   if (models.empty()) return s.str();
-  for (const auto& ablation : ablation_order(*models[0].metrics)) {
+  // Every ablation any model has, in the paper's order (the baseline has no no-bev).
+  nlohmann::json all = {{"ablations", nlohmann::json::object()}};
+  for (const auto& m : models)
+    for (const auto& name : ablation_order(*m.metrics)) all["ablations"][name] = true;
+  for (const auto& ablation : ablation_order(all)) {
     s << "| " << ablation << " |";
     for (const auto& m : models) {
       if (!at(m, {"ablations"}).contains(ablation)) {

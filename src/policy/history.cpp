@@ -24,6 +24,16 @@ struct ResamplerLayerImpl : torch::nn::Module {
 TORCH_MODULE(ResamplerLayer);
 }  // namespace
 
+torch::Tensor conv1d_same(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) {
+  const int64_t k = conv.weight.size(2), out = conv.weight.size(0);
+  const int64_t b = x.size(0), c = x.size(1), l = x.size(2);
+  auto cols = torch::constant_pad_nd(x, {k / 2, k / 2}).unfold(2, k, 1);  // [B, C, L, k]
+  cols = cols.permute({0, 2, 1, 3}).reshape({b, l, c * k});               // [B, L, C*k]
+  auto y = torch::matmul(cols, conv.weight.reshape({out, c * k}).t());   // [B, L, out]
+  if (conv.bias.defined()) y = y + conv.bias;
+  return y.transpose(1, 2);  // [B, out, L]
+}
+
 ResamplerImpl::ResamplerImpl(int64_t width, int64_t heads, int64_t n_latents, int64_t depth) {
   // Small latents, as for learned position embeddings: the first layer's
   // norm rescales them, so only their directions matter.
@@ -71,7 +81,7 @@ torch::Tensor StateHistoryEncoderImpl::forward(const torch::Tensor& history, con
   auto x = history;
   if (keep.defined()) x = x * keep.unsqueeze(2).to(x.scalar_type());
   x = x.transpose(1, 2);  // [B, S, L]: channels first for Conv1d
-  for (const auto& conv : *convs) x = torch::gelu(conv->as<torch::nn::Conv1dImpl>()->forward(x));
+  for (const auto& conv : *convs) x = torch::gelu(conv1d_same(x, *conv->as<torch::nn::Conv1dImpl>()));
   auto feats = proj(x.transpose(1, 2));  // [B, L, W]
   if (n_tokens == 1) {
     if (!keep.defined()) return feats.mean(1, true);

@@ -45,6 +45,13 @@ struct ResamplerImpl : torch::nn::Module {
 };
 TORCH_MODULE(Resampler);
 
+// conv(x) of an odd-kernel, stride-1, "same"-padded Conv1d as im2col and a
+// matmul: x [B, C, L] -> [B, out, L], the module's weight and bias.
+// LibTorch 1.13's oneDNN Conv1d backward returned garbage weight gradients
+// (1e9 to 1e29, different from run to run) for these small shapes, which
+// made training irreproducible; this path is exact and at L = 10 as fast.
+torch::Tensor conv1d_same(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv);
+
 struct StateHistoryEncoderImpl : torch::nn::Module {
   StateHistoryEncoderImpl(const HistoryConfig& config, int64_t history_length, int64_t width, int64_t heads);
   // history [B, L, S], keep [B, L] bool or undefined -> tokens [B, N, W]

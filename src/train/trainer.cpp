@@ -279,6 +279,8 @@ void Trainer::save_checkpoint(const Validation* validation) {
   nlohmann::json trainer = {{"step", step_},
                             {"total_steps", total_steps_},
                             {"steps_per_epoch", steps_per_epoch_},
+                            {"image_width", options_.image_width},
+                            {"image_height", options_.image_height},
                             {"loader", {{"epoch", position.epoch}, {"batch", position.batch}}},
                             {"optimizer", optimizer_->state_json()},
                             {"ema_updates", ema_->updates()},

@@ -50,6 +50,24 @@ TEST(Split, FileMustListEverySequenceOnce) {
             std::string::npos);
 }
 
+// A component that barely moves gets its physical resolution as std, not a
+// near-zero std that would turn sensor noise into enormous z-scores.
+TEST(Stats, StdIsFlooredAtThePhysicalResolution) {
+  StatsAccumulator acc({"imu_cab_wz", "vx", "arm_rate", "imu_front_ax"});
+  for (int i = 0; i < 100; ++i) {
+    const float jitter = 1e-7f * static_cast<float>(i % 3);
+    const float row[4] = {jitter, 2.0f + jitter, static_cast<float>(i % 2), 9.81f};
+    acc.add(row, "test");
+  }
+  const ComponentStats s = acc.finish("test");
+  EXPECT_DOUBLE_EQ(s.std[0], 0.01);   // rad/s
+  EXPECT_DOUBLE_EQ(s.std[1], 0.05);   // m/s
+  EXPECT_NEAR(s.std[2], 0.5, 1e-12);  // varies well above its floor: the sample std
+  EXPECT_DOUBLE_EQ(s.std[3], 0.05);   // m/s^2
+  for (const char* name : kStateNames) EXPECT_GT(std_floor(name), kMinStd) << name;
+  for (const char* name : kActionNames) EXPECT_GT(std_floor(name), kMinStd) << name;
+}
+
 TEST(Stats, AccumulatorMatchesTwoPassReference) {
   std::vector<std::string> names = {"a", "b"};
   StatsAccumulator acc(names);

@@ -153,6 +153,13 @@ TEST(Report, TablesShowValuesAndRelativeChanges) {
   EXPECT_NE(per_step_markdown(models[0]).find("| 9 | 2.0 |"), std::string::npos);
   EXPECT_NE(table2_csv(models[0]).find("no-bev,"), std::string::npos);
   EXPECT_NE(per_step_csv(models[0]).find("full,loading,9,dx,0.1"), std::string::npos);
+  // A model without no-bev (the baseline) listed first still gets the row, with dashes.
+  nlohmann::json no_bev_json = base_json;
+  no_bev_json["ablations"].erase("no-bev");
+  std::vector<ModelMetrics> mixed = {{"baseline", "base/metrics.json", &no_bev_json},
+                                     {"sensvla", "ours/metrics.json", &ours_json}};
+  auto t2b = table2_markdown(mixed);
+  EXPECT_NE(t2b.find("| no-bev | – | – | "), std::string::npos) << t2b;
   nlohmann::json broken = base_json;
   broken["ablations"]["full"]["groups"]["loading"].erase("fde");
   std::vector<ModelMetrics> bad = {{"b", "b/metrics.json", &broken}};

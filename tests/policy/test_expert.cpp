@@ -256,3 +256,48 @@ TEST(PolicyHistory, DroppedStepsDoNotReachTheTokens) {
 
 }  // namespace
 }  // namespace sensvla::policy
+
+namespace sensvla::policy {
+namespace {
+
+// The history convolutions against a float64 loop reference, forward and
+// gradients, repeated: the oneDNN Conv1d backward this replaces gave weight
+// gradients of 1e9..1e29 that changed from run to run on these shapes.
+TEST(PolicyHistory, ConvolutionAndGradientsMatchAReference) {
+  torch::manual_seed(3);
+  torch::nn::Conv1d conv(torch::nn::Conv1dOptions(20, 16, 3).padding(1));
+  const int64_t b = 8, c = 20, l = 10, out = 16;
+  auto x = torch::randn({b, c, l});
+  auto g = torch::randn({b, out, l});  // upstream gradient
+  // Reference: y[n, o, t] = bias[o] + sum_{i, j} w[o, i, j] * x[n, i, t + j - 1] (zero outside).
+  auto xd = x.to(torch::kFloat64), wd = conv->weight.detach().to(torch::kFloat64), gd = g.to(torch::kFloat64);
+  auto y_ref = torch::zeros({b, out, l}, torch::kFloat64), gw_ref = torch::zeros({out, c, 3}, torch::kFloat64);
+  auto xa = xd.accessor<double, 3>(), wa = wd.accessor<double, 3>(), ga = gd.accessor<double, 3>();
+  auto ya = y_ref.accessor<double, 3>(), gwa = gw_ref.accessor<double, 3>();
+  for (int64_t n = 0; n < b; ++n)
+    for (int64_t o = 0; o < out; ++o)
+      for (int64_t t = 0; t < l; ++t) {
+        double acc = conv->bias[o].item<double>();
+        for (int64_t i = 0; i < c; ++i)
+          for (int64_t j = 0; j < 3; ++j) {
+            const int64_t s = t + j - 1;
+            if (s < 0 || s >= l) continue;
+            acc += wa[o][i][j] * xa[n][i][s];
+            gwa[o][i][j] += ga[n][o][t] * xa[n][i][s];
+          }
+        ya[n][o][t] = acc;
+      }
+  for (int repeat = 0; repeat < 3; ++repeat) {
+    conv->zero_grad();
+    auto y = conv1d_same(x, *conv);
+    ASSERT_EQ(y.sizes(), (std::vector<int64_t>{b, out, l}));
+    EXPECT_TRUE(torch::allclose(y.to(torch::kFloat64), y_ref, 1e-5, 1e-5));
+    (y * g).sum().backward();
+    EXPECT_TRUE(torch::allclose(conv->weight.grad().to(torch::kFloat64), gw_ref, 1e-4, 1e-4))
+        << (conv->weight.grad().to(torch::kFloat64) - gw_ref).abs().max().item<double>();
+    EXPECT_TRUE(torch::allclose(conv->bias.grad().to(torch::kFloat64), gd.sum(at::IntArrayRef({0, 2})), 1e-4, 1e-4));
+  }
+}
+
+}  // namespace
+}  // namespace sensvla::policy

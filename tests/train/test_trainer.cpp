@@ -125,7 +125,7 @@ TEST_F(TrainerTest, LoraFrozenThroughEpochOneCheckpointsLoadAndMetricsAreWritten
 // uninterrupted one at step 2, before any resume, although repeated fresh
 // runs of one configuration are identical (docs/train.md, "Not done yet").
 // Kept, disabled, until the cause is found.
-TEST_F(TrainerTest, DISABLED_ResumeContinuesExactly) {
+TEST_F(TrainerTest, ResumeContinuesExactly) {
   auto full = options("full");
   full.max_steps = 9;
   full.val_every = 3;
