@@ -5,3 +5,13 @@ if(TARGET sensvla_eval AND TARGET sensvla)
   sensvla_test(test_compare_cli SOURCES test_compare_cli.cpp DEPS sensvla_eval LABELS unit)
   add_dependencies(test_compare_cli sensvla)
 endif()
+# Qualitative pictures (eval/qualitative.h): the drawing checked pixel by
+# pixel on hand-made scenes; VizSession and `sensvla viz` on fixture recordings.
+if(TARGET sensvla_eval_run)
+  sensvla_test(test_qualitative TORCH SOURCES test_qualitative.cpp DEPS sensvla_eval_run LABELS unit)
+endif()
+if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
+  sensvla_test(test_viz_cli TORCH SOURCES test_viz_cli.cpp DEPS sensvla_eval_run sensvla_data_fixtures LABELS unit)
+  target_include_directories(test_viz_cli PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
+  add_dependencies(test_viz_cli sensvla)
+endif()
