@@ -139,10 +139,13 @@ void draw_scale_bar(viz::Canvas& c, const BevStyle& s) {
     if (m <= 0.4 * (s.y_max - s.y_min)) metres = m;
   const int len = static_cast<int>(std::lround(metres * s.pixels_per_metre));
   const int x0 = 10, y0 = c.height() - 14;
+  const std::string label = fmt("%.0f M", metres);
+  // On its own dark patch, so the label stays readable over dense points.
+  c.fill_rect(x0 - 5, y0 - 18, x0 + std::max(len, viz::text_width(label)) + 4, y0 + 7, kBevBackground);
   c.fill_rect(x0, y0, x0 + len - 1, y0 + 2, viz::colors::kWhite);
   c.fill_rect(x0, y0 - 4, x0, y0 + 2, viz::colors::kWhite);
   c.fill_rect(x0 + len - 1, y0 - 4, x0 + len - 1, y0 + 2, viz::colors::kWhite);
-  c.text(x0, y0 - 13, fmt("%.0f M", metres), viz::colors::kWhite);
+  c.text(x0, y0 - 13, label, viz::colors::kWhite);
 }
 
 viz::Canvas draw_bev(const SampleScene& scene, const BevStyle& s, int* points_drawn) {
