@@ -5,6 +5,8 @@
 #   make test         build, then run every ctest (unit, slow, interop; gpu skips without CUDA)
 #   make test ASAN=1  AddressSanitizer/UBSan build in build-asan/, unit tests only
 #   make bench        build, then run the benchmarks in bench/
+#   make demo         build, then `sensvla demo --scale quick`: simulate, pretrain BEV, train the
+#                     baseline and sensVLA, evaluate both, write runs/demo/report.md (DEMO_SCALE=full)
 #   CMAKE_ARGS=-DCMAKE_PREFIX_PATH=/path/to/torch/share/cmake  to use another LibTorch
 
 ASAN ?= 0
@@ -20,7 +22,10 @@ CTEST_ARGS ?=
 endif
 JOBS ?= $(shell nproc)
 
-.PHONY: all setup configure build test bench clean
+DEMO_SCALE ?= quick
+DEMO_OUT ?= runs/demo
+
+.PHONY: all setup configure build test bench demo clean
 
 all: build
 
@@ -41,6 +46,9 @@ test: build
 
 bench: build
 	bash scripts/bench.sh $(BUILD)
+
+demo: build
+	$(BUILD)/apps/sensvla/sensvla demo --scale $(DEMO_SCALE) --out $(DEMO_OUT)
 
 clean:
 	rm -rf build build-asan

@@ -8,6 +8,6 @@ if(NOT SENSVLA_MODEL_ONLY)
   list(REMOVE_ITEM SENSVLA_EVAL_RUN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/metrics.cpp ${CMAKE_CURRENT_SOURCE_DIR}/report.cpp)
   if(SENSVLA_EVAL_RUN_SOURCES)
     sensvla_library(sensvla_eval_run TORCH SOURCES ${SENSVLA_EVAL_RUN_SOURCES}
-                    DEPS sensvla_eval sensvla_train sensvla_policy sensvla_data sensvla_viz sensvla_lidar)
+                    DEPS sensvla_eval sensvla_train sensvla_policy sensvla_data sensvla_viz sensvla_lidar sensvla_lidar_pretrain sensvla_sim)
   endif()
 endif()

@@ -13,3 +13,13 @@ sensvla_library(sensvla_lidar TORCH
     pillar_bench.cpp
     bev_pretrain.cpp
   DEPS sensvla_core)
+
+# `sensvla pretrain-bev`: batches from the dataset pipeline and the
+# pretraining run. Needs sensvla_data, so not in the model-only build.
+if(TARGET sensvla_data)
+  sensvla_library(sensvla_lidar_pretrain TORCH
+    SOURCES
+      bev_pretrain_data.cpp
+      bev_pretrain_run.cpp
+    DEPS sensvla_lidar sensvla_data)
+endif()

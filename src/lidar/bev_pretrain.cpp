@@ -24,6 +24,29 @@ void check_labels(const BevPrediction& p, const BevLabels& l) {
   expect(l.cls, "cls");
   expect(l.height, "height");
   if (l.cls.scalar_type() != torch::kInt64) throw_bad_input("BEV labels: cls: expected int64");
+  if (l.valid.defined()) {
+    expect(l.valid, "valid");
+    if (l.valid.scalar_type() != torch::kBool) throw_bad_input("BEV labels: valid: expected bool");
+  }
+}
+
+// [b, H, W] bool: the cells loss and metrics read.
+torch::Tensor valid_cells(const BevLabels& l) {
+  return l.valid.defined() ? l.valid : torch::ones(l.occupancy.sizes(), l.occupancy.options().dtype(torch::kBool));
+}
+
+// Every BatchNorm of a module tree, 1-d and 2-d, through one interface.
+struct NormRef {
+  torch::nn::BatchNormOptions* options;
+  std::function<void()> reset;
+};
+std::vector<NormRef> batch_norms(torch::nn::Module& root) {
+  std::vector<NormRef> out;
+  for (const auto& m : root.modules(/*include_self=*/true)) {
+    if (auto* n = m->as<nn::BatchNorm1d>()) out.push_back({&n->options, [n] { n->reset_running_stats(); }});
+    if (auto* n = m->as<nn::BatchNorm2d>()) out.push_back({&n->options, [n] { n->reset_running_stats(); }});
+  }
+  return out;
 }
 
 // Predicted class per cell: best object class where occupied, else 0.
@@ -49,14 +72,19 @@ BevPrediction BevHeadImpl::forward(const torch::Tensor& bev) {
 BevLoss bev_loss(const BevPrediction& p, const BevLabels& l, const BevLossWeights& w) {
   check_labels(p, l);
   BevLoss loss;
-  auto occupancy = torch::binary_cross_entropy_with_logits(p.occupancy, l.occupancy.to(p.occupancy.dtype()));
-  auto occupied = l.occupancy > 0.5;  // [b, H, W]
-  auto cls = torch::zeros({}, p.cls.options()), height = torch::zeros({}, p.height.options());
+  auto valid = valid_cells(l);                        // [b, H, W]
+  auto occupied = (l.occupancy > 0.5).logical_and(valid);
+  auto occupancy = torch::zeros({}, p.occupancy.options()), cls = torch::zeros({}, p.cls.options()),
+       height = torch::zeros({}, p.height.options());
+  if (valid.any().item<bool>()) {
+    occupancy = torch::binary_cross_entropy_with_logits(p.occupancy.index({valid}),
+                                                        l.occupancy.index({valid}).to(p.occupancy.dtype()));
+    height = torch::smooth_l1_loss(p.height.index({valid}), l.height.index({valid}).to(p.height.dtype()),
+                                   at::Reduction::Mean, 0.1);
+  }
   if (occupied.any().item<bool>()) {
     auto logits = p.cls.permute({0, 2, 3, 1}).index({occupied});  // [n, K + 1]
     cls = torch::cross_entropy_loss(logits, l.cls.index({occupied}));
-    height = torch::smooth_l1_loss(p.height.index({occupied}), l.height.index({occupied}).to(p.height.dtype()),
-                                   at::Reduction::Mean, 0.1);
   }
   loss.total = w.occupancy * occupancy + w.cls * cls + w.height * height;
   loss.occupancy = occupancy.item<double>();
@@ -66,24 +94,32 @@ BevLoss bev_loss(const BevPrediction& p, const BevLabels& l, const BevLossWeight
 }
 
 BevMetrics::BevMetrics(int64_t classes)
-    : classes_(classes), intersection_(classes + 1, 0.0), union_(classes + 1, 0.0) {}
+    : classes_(classes),
+      intersection_(classes + 1, 0.0),
+      union_(classes + 1, 0.0),
+      label_cells_(classes + 1, 0.0),
+      predicted_cells_(classes + 1, 0.0) {}
 
 void BevMetrics::add(const BevPrediction& p, const BevLabels& l) {
   check_labels(p, l);
   torch::NoGradGuard no_grad;
-  auto pred = predicted_class(p).cpu();
-  auto truth = l.cls.cpu();
-  auto occ_pred = p.occupancy.cpu() > 0, occ_true = l.occupancy.cpu() > 0.5;
+  auto valid = valid_cells(l).cpu();
+  auto pred = predicted_class(p).cpu().masked_select(valid);  // [n] over valid cells
+  auto truth = l.cls.cpu().masked_select(valid);
+  auto occ_pred = p.occupancy.cpu().masked_select(valid) > 0, occ_true = l.occupancy.cpu().masked_select(valid) > 0.5;
   intersection_[0] += (occ_pred & occ_true).sum().item<double>();
   union_[0] += (occ_pred | occ_true).sum().item<double>();
   for (int64_t c = 1; c <= classes_; ++c) {
     auto a = pred == c, b = truth == c;
     intersection_[c] += (a & b).sum().item<double>();
     union_[c] += (a | b).sum().item<double>();
+    predicted_cells_[c] += a.sum().item<double>();
+    label_cells_[c] += b.sum().item<double>();
   }
-  auto error = (p.height.cpu() - l.height.cpu()).abs().masked_select(occ_true);
+  auto error = (p.height.cpu().masked_select(valid) - l.height.cpu().masked_select(valid)).abs();
   height_abs_sum_ += error.sum().item<double>();
-  height_cells_ += static_cast<double>(error.numel());
+  cells_ += static_cast<double>(error.numel());
+  occupied_cells_ += occ_true.sum().item<double>();
 }
 
 double BevMetrics::iou(int64_t c) const {
@@ -97,7 +133,7 @@ double BevMetrics::occupancy_iou() const {
 }
 
 double BevMetrics::height_mae() const {
-  return height_cells_ > 0 ? height_abs_sum_ / height_cells_ : std::numeric_limits<double>::quiet_NaN();
+  return cells_ > 0 ? height_abs_sum_ / cells_ : std::numeric_limits<double>::quiet_NaN();
 }
 
 BevPretrainer::BevPretrainer(const LidarConfig& config, int64_t classes, double lr, int64_t head_hidden)
@@ -129,6 +165,36 @@ BevPrediction BevPretrainer::predict(const torch::Tensor& points, const torch::T
   encoder->eval();
   head->eval();
   return head->forward(encoder->forward(pillariser_.run(points, batch_index, batch_size)));
+}
+
+void BevPretrainer::set_lr(double lr) {
+  for (auto& group : optimizer_->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+}
+
+void BevPretrainer::init_height_bias(double z) {
+  torch::NoGradGuard no_grad;
+  head->out->bias[head->classes + 2].fill_(z);
+}
+
+void BevPretrainer::recalibrate_batchnorm(const CloudSource& next) {
+  std::vector<NormRef> norms = batch_norms(*encoder);
+  for (const auto& n : batch_norms(*head)) norms.push_back(n);
+  std::vector<c10::optional<double>> momentum;
+  for (auto& n : norms) {
+    momentum.push_back(n.options->momentum());
+    n.options->momentum(c10::nullopt);  // cumulative average over the batches below
+    n.reset();
+  }
+  torch::NoGradGuard no_grad;
+  encoder->train();
+  head->train();
+  torch::Tensor points, batch_index;
+  int64_t batch_size = 0;
+  int64_t batches = 0;
+  for (; next(points, batch_index, batch_size); ++batches)
+    head->forward(encoder->forward(pillariser_.run(points, batch_index, batch_size)));
+  for (size_t i = 0; i < norms.size(); ++i) norms[i].options->momentum(momentum[i]);
+  if (batches == 0) throw_internal("recalibrate_batchnorm: no batch (the running statistics were reset)");
 }
 
 }  // namespace sensvla::lidar

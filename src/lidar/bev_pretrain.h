@@ -1,17 +1,20 @@
 // Pretraining pieces of the BEV encoder that need no dataset: the light
 // decoder head on B, the loss, the metrics and one training step over an
-// in-memory batch. `sensvla pretrain-bev` (written with the dataset
-// pipeline) feeds these from the simulator's /ground_truth/bev maps.
+// in-memory batch. `sensvla pretrain-bev` (bev_pretrain_run.h) feeds them
+// the simulator's /ground_truth/bev maps resampled by data/bev_labels.h.
 //
 // Labels live on B's grid (H x W, each label cell = `stride` x `stride`
-// pillars), in the lidar_front frame, label cell (r, c) centred at
+// pillars), in the lidar_front frame at t0, label cell (r, c) centred at
 // x = x_min + (c + 0.5) * pillar_size * stride, y likewise with r:
-//   occupancy [b, H, W] float 0/1;
+//   occupancy [b, H, W] float 0/1 (something > 0.3 m above the bare ground);
 //   cls       [b, H, W] int64, 0 = background, 1..K the object classes;
-//   height    [b, H, W] float metres (top of the object above z = 0 of
-//             lidar_front), read only where occupancy is 1.
-// The head predicts, per cell: one occupancy logit, K + 1 class logits
-// (background included), one height.
+//   height    [b, H, W] float metres: the bare-ground z in lidar_front (what
+//             the simulator's map holds; terrain, ramps, the tunnel floor),
+//             read on every valid cell;
+//   valid     [b, H, W] bool, or undefined for "every cell": cells that have
+//             ground truth (a map moved to t0 may not cover the whole grid).
+// Loss and metrics read valid cells only. The head predicts, per cell: one
+// occupancy logit, K + 1 class logits (background included), one height.
 //
 // Legend: b batch, C_B BEV channels, H x W the BEV map, K object classes.
 #pragma once
@@ -22,6 +25,7 @@
 #include <torch/nn/pimpl.h>
 #include <torch/optim/adamw.h>
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -33,7 +37,8 @@ namespace sensvla::lidar {
 struct BevLabels {
   torch::Tensor occupancy;  // [b, H, W] float 0/1
   torch::Tensor cls;        // [b, H, W] int64 in [0, K]
-  torch::Tensor height;     // [b, H, W] float
+  torch::Tensor height;     // [b, H, W] float, bare-ground z
+  torch::Tensor valid;      // [b, H, W] bool, or undefined = all valid
 };
 
 struct BevPrediction {
@@ -54,9 +59,9 @@ struct BevHeadImpl : torch::nn::Module {
 TORCH_MODULE(BevHead);
 
 struct BevLossWeights {
-  double occupancy = 1.0;  // BCE over every cell
-  double cls = 1.0;        // cross-entropy over occupied cells
-  double height = 1.0;     // smooth L1 (beta 0.1 m) over occupied cells
+  double occupancy = 1.0;  // BCE over valid cells
+  double cls = 1.0;        // cross-entropy over occupied valid cells
+  double height = 1.0;     // smooth L1 (beta 0.1 m) over valid cells
 };
 
 struct BevLoss {
@@ -64,12 +69,13 @@ struct BevLoss {
   double occupancy = 0, cls = 0, height = 0;
 };
 
-// Shapes checked (one line naming the field); empty occupied set -> 0 for cls and height.
+// Shapes checked (one line naming the field). Terms without a cell to read
+// are 0: cls when no valid cell is occupied, every term when none is valid.
 BevLoss bev_loss(const BevPrediction& prediction, const BevLabels& labels, const BevLossWeights& weights = {});
 
-// Accumulates IoU per class and the height error over batches. A cell is
-// predicted as class c >= 1 when its occupancy probability is > 0.5 and c is
-// its best non-background class; otherwise background.
+// Accumulates IoU per class and the height error over batches, valid cells
+// only. A cell is predicted as class c >= 1 when its occupancy probability
+// is > 0.5 and c is its best non-background class; otherwise background.
 class BevMetrics {
  public:
   explicit BevMetrics(int64_t classes);
@@ -78,15 +84,22 @@ class BevMetrics {
   // in either the prediction or the labels.
   double iou(int64_t c) const;
   double occupancy_iou() const;
-  // Mean |predicted - true height| over cells occupied in the labels, metres.
+  // Mean |predicted - true height| over valid cells, metres.
   double height_mae() const;
+  // Valid cells added, and how many of them are occupied in the labels.
+  double cells() const { return cells_; }
+  double occupied_cells() const { return occupied_cells_; }
+  // Valid cells of class c (1..K) in the labels and in the prediction.
+  double label_cells(int64_t c) const { return label_cells_.at(c); }
+  double predicted_cells(int64_t c) const { return predicted_cells_.at(c); }
   int64_t classes() const { return classes_; }
 
  private:
   int64_t classes_;
   std::vector<double> intersection_, union_;  // index 0: occupancy, c: class c
+  std::vector<double> label_cells_, predicted_cells_;
   double height_abs_sum_ = 0;
-  double height_cells_ = 0;
+  double cells_ = 0, occupied_cells_ = 0;
 };
 
 // Encoder + head trained together on in-memory batches.
@@ -99,6 +112,19 @@ class BevPretrainer {
                const BevLabels& labels);
   // Eval-mode prediction for metrics.
   BevPrediction predict(const torch::Tensor& points, const torch::Tensor& batch_index, int64_t batch_size);
+
+  void set_lr(double lr);
+  // Starts the height output at `z` (e.g. the mean ground z of the data): the
+  // bare ground sits metres below the lidar, which AdamW's ~lr-sized steps on
+  // a zero bias would take thousands of steps to reach.
+  void init_height_bias(double z);
+  // Precise BatchNorm: re-estimates every running mean / variance of the
+  // encoder and the head as the plain average over the clouds `next` fills
+  // in (until it returns false), at the current weights, and restores the
+  // momentum afterwards. The frozen encoder runs in eval mode, so these
+  // statistics, not the training batches', are what the policy sees.
+  using CloudSource = std::function<bool(torch::Tensor& points, torch::Tensor& batch_index, int64_t& batch_size)>;
+  void recalibrate_batchnorm(const CloudSource& next);
 
   PointPillarsEncoder encoder{nullptr};
   BevHead head{nullptr};

@@ -5,6 +5,13 @@ if(TARGET sensvla_eval AND TARGET sensvla)
   sensvla_test(test_compare_cli SOURCES test_compare_cli.cpp DEPS sensvla_eval LABELS unit)
   add_dependencies(test_compare_cli sensvla)
 endif()
+# The evaluation run end to end on hand-built recordings with tiny random checkpoints.
+if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
+  sensvla_test(test_evaluator TORCH SOURCES test_evaluator.cpp
+    DEPS sensvla_eval_run sensvla_data_fixtures LABELS unit TIMEOUT 600)
+  target_include_directories(test_evaluator PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
+  add_dependencies(test_evaluator sensvla)
+endif()
 # Qualitative pictures (eval/qualitative.h): the drawing checked pixel by
 # pixel on hand-made scenes; VizSession and `sensvla viz` on fixture recordings.
 if(TARGET sensvla_eval_run)
@@ -14,4 +21,9 @@ if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
   sensvla_test(test_viz_cli TORCH SOURCES test_viz_cli.cpp DEPS sensvla_eval_run sensvla_data_fixtures LABELS unit)
   target_include_directories(test_viz_cli PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
   add_dependencies(test_viz_cli sensvla)
+endif()
+# `sensvla demo --scale smoke`: every stage of the main job (a few minutes on 2 cores).
+if(TARGET sensvla_eval AND TARGET sensvla)
+  sensvla_test(test_demo_cli SOURCES test_demo_cli.cpp DEPS sensvla_eval LABELS slow TIMEOUT 1500)
+  add_dependencies(test_demo_cli sensvla)
 endif()

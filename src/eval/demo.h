@@ -1,0 +1,60 @@
+// `sensvla demo` / `make demo`: the project's main job in one command. On
+// simulated data it reproduces the paper's comparison end to end:
+//
+//   1 simulate   loading and driving sequences (sim/simulator.h)
+//   2 index      the dataset, a split with both task groups in validation
+//   3 vlm        a small random Qwen3-VL checkpoint (no weights can be
+//                downloaded here) with the real Qwen3 tokenizer
+//   4 bev        pretrain the PointPillars encoder on /ground_truth/bev
+//   5 baseline   train the camera-only baseline (tiny config)
+//   6 sensvla    train sensVLA with the frozen pretrained BEV encoder
+//   7 eval       both models, every ablation, predictions saved
+//   8 pictures   BEV + cameras with both paths, per-sequence traces
+//   9 report     OUT/report.md: Table I and II side by side, the three
+//                findings of the paper checked against the numbers, the
+//                discard report, pictures, timing of every stage
+//
+// Layout of OUT (default runs/demo): data/, split.json, vlm/, bev/,
+// train/{baseline,sensvla}/, eval/{baseline,sensvla}/, pictures/,
+// report.md, demo.json. A rerun replaces a previous demo directory; a
+// directory that is not one is refused.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace sensvla::eval {
+
+struct DemoScale {
+  std::string name;
+  int loading_sequences = 0, driving_sequences = 0;
+  int val_per_group = 0;  // sequences of each group held out for validation
+  double duration_s = 0;  // per sequence
+  int64_t bev_steps = 0;
+  int64_t train_steps = 0;  // 0: the config's epochs
+  int64_t val_every = 0;
+  int64_t val_batches = 0;
+  int64_t viz_every = 1;    // trace every N-th kept tick
+  int64_t eval_stride = 1;  // evaluate every N-th validation sample
+};
+
+// "quick" (under 30 minutes on 2 cores), "full" (what the README's results
+// come from) or "smoke" (every stage in a few minutes: the demo's own test).
+DemoScale demo_scale(const std::string& name);
+
+struct DemoOptions {
+  std::string scale = "quick";
+  std::string out_dir = "runs/demo";
+  std::string config = "";     // default configs/tiny.toml (beside the sources)
+  std::string tokenizer = "";  // default: the npm package's tokenizer.json
+  uint64_t seed = 0;
+  int jobs = 0;                // simulation threads (0: hardware threads)
+  bool quiet = false;          // no progress bars (stage lines still go to stderr)
+};
+
+// Runs every stage; returns demo.json
+// {"scale", "out", "machine", "stages": [{"name", "seconds"}], "data", "bev", "train", "eval", "findings", "report"}.
+nlohmann::json run_demo(const DemoOptions& options);
+
+}  // namespace sensvla::eval

@@ -1,0 +1,316 @@
+// `sensvla pretrain-bev` from dataset to encoder directory (see bev_pretrain_run.h).
+#include "lidar/bev_pretrain_run.h"
+
+#include <unistd.h>
+
+#include <torch/torch.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/safetensors.h"
+#include "core/timer.h"
+#include "data/dataset.h"
+#include "lidar/bev_pretrain_data.h"
+#include "lidar/encoder_io.h"
+
+namespace fs = std::filesystem;
+
+namespace sensvla::lidar {
+namespace {
+
+void check_options(const PretrainBevOptions& o) {
+  auto positive = [](int64_t v, const char* flag) {
+    if (v <= 0) throw_bad_input(std::string(flag) + ": expected a positive count, got " + std::to_string(v));
+  };
+  positive(o.steps, "--steps");
+  positive(o.batch, "--batch");
+  positive(o.val_samples, "--val-samples");
+  positive(o.bn_batches, "--bn-batches");
+  positive(o.workers, "--workers");
+  if (!(o.lr > 0) || !std::isfinite(o.lr)) throw_bad_input("--lr: expected a positive learning rate, got " + std::to_string(o.lr));
+  if (o.val_every < 0) throw_bad_input("--val-every: expected 0 (off) or a positive count, got " + std::to_string(o.val_every));
+  if (o.threads < 0) throw_bad_input("--threads: expected 0 (default) or a positive count, got " + std::to_string(o.threads));
+  if (o.data_dir.empty()) throw_bad_input("--data: expected a dataset directory");
+  if (o.out_dir.empty()) throw_bad_input("--out: expected an output directory");
+}
+
+// OUT may be absent, an empty directory or an earlier pretrain-bev output
+// (replaced at the end); anything else is refused before any work.
+void check_out_dir(const std::string& out) {
+  std::error_code ec;
+  const fs::path p(out);
+  if (!fs::exists(p, ec)) {
+    const fs::path parent = fs::absolute(p).parent_path();
+    if (!fs::is_directory(parent, ec)) throw_bad_input("--out " + out + ": parent directory " + parent.string() + " does not exist");
+    return;
+  }
+  if (!fs::is_directory(p, ec)) throw_bad_input("--out " + out + ": exists and is not a directory");
+  if (fs::is_empty(p, ec)) return;
+  if (fs::exists(p / "metrics.json") && fs::exists(p / "encoder.safetensors")) return;
+  throw_bad_input("--out " + out + ": exists and is not a pretrain-bev output (remove it or choose another)");
+}
+
+// 5 % linear warm-up, then cosine decay from the peak to 5 % of it.
+double lr_at(int64_t step, int64_t steps, double peak) {
+  const double warm = std::max(1.0, 0.05 * static_cast<double>(steps));
+  const double s = static_cast<double>(step);
+  if (s < warm) return peak * (s + 1) / warm;
+  const double u = (s - warm) / std::max(1.0, static_cast<double>(steps) - warm);
+  return peak * (0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * std::min(1.0, u))));
+}
+
+std::vector<std::vector<BevSampleKey>> batches_of(const std::vector<BevSampleKey>& keys, int64_t batch) {
+  std::vector<std::vector<BevSampleKey>> out;
+  for (size_t i = 0; i < keys.size(); i += static_cast<size_t>(batch))
+    out.emplace_back(keys.begin() + static_cast<std::ptrdiff_t>(i),
+                     keys.begin() + static_cast<std::ptrdiff_t>(std::min(keys.size(), i + static_cast<size_t>(batch))));
+  return out;
+}
+
+// `count` full batches: balanced draws over the task groups, or consecutive
+// shuffled epochs of the training split.
+std::vector<std::vector<BevSampleKey>> training_plan(const BevPretrainData& data, uint64_t seed, int64_t count,
+                                                     int64_t batch, bool balanced) {
+  if (balanced) return batches_of(data.balanced_draw(seed, count * batch), batch);
+  std::vector<std::vector<BevSampleKey>> plan;
+  std::vector<BevSampleKey> pool;
+  for (int64_t epoch = 0; static_cast<int64_t>(plan.size()) < count; ++epoch) {
+    auto order = data.epoch_order(seed, epoch);
+    pool.insert(pool.end(), order.begin(), order.end());
+    while (static_cast<int64_t>(pool.size()) >= batch && static_cast<int64_t>(plan.size()) < count) {
+      plan.emplace_back(pool.begin(), pool.begin() + batch);
+      pool.erase(pool.begin(), pool.begin() + batch);
+    }
+  }
+  return plan;
+}
+
+std::vector<std::string> val_recordings(const data::Dataset& d) {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < d.sequences().size(); ++i)
+    if (d.split_of(static_cast<int>(i)) == data::Split::Val) out.push_back(d.sequences()[i].name);
+  return out;
+}
+
+nlohmann::json nullable(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// "mean_iou" averages the classes that occur (in labels or prediction).
+nlohmann::json metrics_json(const BevMetrics& m) {
+  nlohmann::json iou = nlohmann::json::object(), cells = nlohmann::json::object();
+  double sum = 0;
+  int n = 0;
+  for (int c = 1; c <= data::kBevLabelClasses; ++c) {
+    iou[data::bev_label_class_name(c)] = nullable(m.iou(c));
+    cells[data::bev_label_class_name(c)] = {{"labels", m.label_cells(c)}, {"predicted", m.predicted_cells(c)}};
+    if (std::isfinite(m.iou(c))) sum += m.iou(c), ++n;
+  }
+  return {{"occupancy_iou", nullable(m.occupancy_iou())},
+          {"iou", iou},
+          {"mean_iou", n ? nlohmann::json(sum / n) : nlohmann::json(nullptr)},
+          {"height_mae_m", nullable(m.height_mae())},
+          {"cells", m.cells()},
+          {"occupied_fraction", m.cells() > 0 ? m.occupied_cells() / m.cells() : 0.0},
+          {"class_cells", cells}};
+}
+
+struct Evaluation {
+  BevMetrics all{data::kBevLabelClasses};
+  std::map<std::string, BevMetrics> by_group;  // task group ("unknown" when not known)
+};
+
+Evaluation evaluate(BevPretrainer& trainer, const BevPretrainData& data, const std::vector<BevSampleKey>& keys,
+                    int64_t batch, int workers) {
+  Evaluation e;
+  const auto plan = batches_of(keys, batch);
+  BevBatchStream stream(data, plan, workers);
+  for (const auto& keys_of_batch : plan) {
+    auto b = stream.next();
+    const BevPrediction p = trainer.predict(b->points, b->batch_index, b->batch_size);
+    e.all.add(p, b->labels);
+    for (int64_t i = 0; i < b->batch_size; ++i) {
+      const std::string& g = data.dataset().sequences()[keys_of_batch[i].sequence].task_group;
+      auto it = e.by_group.try_emplace(g.empty() ? "unknown" : g, data::kBevLabelClasses).first;
+      auto one = [i](const torch::Tensor& t) { return t.defined() ? t.slice(0, i, i + 1) : t; };
+      it->second.add({one(p.occupancy), one(p.cls), one(p.height)},
+                     {one(b->labels.occupancy), one(b->labels.cls), one(b->labels.height), one(b->labels.valid)});
+    }
+  }
+  return e;
+}
+
+struct LossRecord {
+  double total, occupancy, cls, height;
+};
+
+// Loss history summarised: first/last means and at most 50 window means.
+nlohmann::json loss_json(const std::vector<LossRecord>& losses) {
+  auto mean = [&](size_t from, size_t to, auto field) {
+    double s = 0;
+    for (size_t i = from; i < to; ++i) s += field(losses[i]);
+    return s / static_cast<double>(std::max<size_t>(1, to - from));
+  };
+  auto total = [](const LossRecord& l) { return l.total; };
+  const size_t n = losses.size(), head = std::min<size_t>(10, n), tail = std::max<size_t>(1, n / 10);
+  nlohmann::json curve = nlohmann::json::array();
+  const size_t window = std::max<size_t>(1, (n + 49) / 50);
+  for (size_t from = 0; from < n; from += window) {
+    const size_t to = std::min(n, from + window);
+    curve.push_back({{"step", to},
+                     {"total", mean(from, to, total)},
+                     {"occupancy", mean(from, to, [](const LossRecord& l) { return l.occupancy; })},
+                     {"cls", mean(from, to, [](const LossRecord& l) { return l.cls; })},
+                     {"height", mean(from, to, [](const LossRecord& l) { return l.height; })}});
+  }
+  return {{"first", mean(0, head, total)}, {"last", mean(n - tail, n, total)}, {"curve", curve}};
+}
+
+// Staging directory beside OUT, renamed over it once complete.
+void write_outputs(BevPretrainer& trainer, const Config& config, const nlohmann::json& summary, const std::string& out) {
+  const fs::path target = fs::absolute(out);
+  const std::string tag = "." + target.filename().string() + "." + std::to_string(getpid());
+  const fs::path staging = target.parent_path() / (tag + ".staging"), old = target.parent_path() / (tag + ".old");
+  fs::remove_all(staging);
+  try {
+    save_encoder(*trainer.encoder, config, staging.string());
+    std::vector<NamedTensor> head;
+    for (const auto& p : trainer.head->named_parameters()) head.push_back({p.key(), p.value().detach().contiguous()});
+    for (const auto& b : trainer.head->named_buffers()) head.push_back({b.key(), b.value().detach().contiguous()});
+    save_safetensors((staging / "bev_head.safetensors").string(), head,
+                     {{"format", "sensvla-bev-head"}, {"classes", "background,pile,wall,dump_target,rock"}});
+    write_file_atomic((staging / "metrics.json").string(), summary.dump(2) + "\n");
+    if (fs::exists(target)) fs::rename(target, old);
+    fs::rename(staging, target);
+    fs::remove_all(old);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(staging, ec);
+    if (fs::exists(old, ec) && !fs::exists(target, ec)) fs::rename(old, target, ec);
+    throw;
+  }
+}
+
+}  // namespace
+
+nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
+  Stopwatch total;
+  check_options(o);
+  check_out_dir(o.out_dir);
+  const BevShape shape = bev_shape(o.config.lidar);  // BadInput for an unusable grid
+  if (o.threads > 0) at::set_num_threads(o.threads);
+
+  data::DatasetOptions dataset_options;
+  dataset_options.dir = o.data_dir;
+  dataset_options.config = o.config.data;
+  dataset_options.split_file = o.split_file;
+  dataset_options.quiet = o.quiet;
+  data::Dataset dataset(dataset_options);
+  BevPretrainData data(dataset, o.config.lidar, o.max_label_age_s);
+  const auto& train = data.samples(data::Split::Train);
+  const auto val = data.spread(data::Split::Val, o.val_samples);
+  if (train.empty()) throw_bad_input(o.data_dir + ": no labelled training sample (every training recording lacks kept ticks with a ground-truth BEV map)");
+  if (val.empty()) {
+    throw_bad_input(o.data_dir + ": no labelled validation sample (" + std::to_string(dataset.sequences().size()) +
+                    " recordings, data.val_fraction " + std::to_string(o.config.data.val_fraction) +
+                    "; add recordings or pass --split)");
+  }
+  const double index_seconds = total.seconds();
+
+  torch::manual_seed(o.seed);
+  BevPretrainer trainer(o.config.lidar, data::kBevLabelClasses, o.lr, o.head_hidden);
+  BevBatchStream stream(data, training_plan(data, o.seed, o.steps, o.batch, o.balance_task_groups), o.workers);
+  std::vector<LossRecord> losses;
+  nlohmann::json val_curve = nlohmann::json::array();
+  ProgressOptions po;
+  po.unit = "step";
+  po.quiet = o.quiet;
+  Stopwatch train_watch;
+  double val_seconds = 0, wait_seconds = 0;
+  {
+    Progress progress("pretrain-bev", o.steps, po);
+    for (int64_t step = 0; step < o.steps; ++step) {
+      Stopwatch wait;
+      auto batch = stream.next();
+      wait_seconds += wait.seconds();
+      if (step == 0 && batch->labels.valid.any().item<bool>()) {
+        auto& l = batch->labels;
+        trainer.init_height_bias(l.height.masked_select(l.valid).mean().item<double>());
+      }
+      trainer.set_lr(lr_at(step, o.steps, o.lr));
+      const BevLoss loss = trainer.step(batch->points, batch->batch_index, batch->batch_size, batch->labels);
+      losses.push_back({loss.total.item<double>(), loss.occupancy, loss.cls, loss.height});
+      char postfix[96];
+      std::snprintf(postfix, sizeof postfix, "loss %.3f", losses.back().total);
+      progress.set_postfix(postfix);
+      progress.advance();
+      if (o.val_every > 0 && (step + 1) % o.val_every == 0 && step + 1 < o.steps) {
+        Stopwatch w;
+        auto m = metrics_json(evaluate(trainer, data, val, o.batch, o.workers).all);
+        val_curve.push_back({{"step", step + 1}, {"occupancy_iou", m["occupancy_iou"]}, {"mean_iou", m["mean_iou"]}});
+        val_seconds += w.seconds();
+      }
+    }
+    progress.finish();
+  }
+  const double train_seconds = train_watch.seconds() - val_seconds;
+  const double build_seconds = stream.build_seconds();
+
+  Stopwatch bn_watch;
+  {
+    BevBatchStream bn(data, training_plan(data, o.seed ^ 0x6e6f726dull, o.bn_batches, o.batch, o.balance_task_groups), o.workers);
+    trainer.recalibrate_batchnorm([&](torch::Tensor& points, torch::Tensor& index, int64_t& size) {
+      auto b = bn.next();
+      if (!b) return false;
+      points = b->points, index = b->batch_index, size = b->batch_size;
+      return true;
+    });
+  }
+  const double bn_seconds = bn_watch.seconds();
+  Stopwatch val_watch;
+  const Evaluation evaluation = evaluate(trainer, data, val, o.batch, o.workers);
+  val_seconds += val_watch.seconds();
+
+  nlohmann::json summary = {
+      {"steps", o.steps},
+      {"batch", o.batch},
+      {"lr", o.lr},
+      {"seed", o.seed},
+      {"balance_task_groups", o.balance_task_groups},
+      {"config", o.config.name},
+      {"bev_shape", {shape.channels, shape.height, shape.width}},
+      {"label_cell_m", data.grid().cell},
+      {"samples",
+       {{"train", train.size()},
+        {"val", data.samples(data::Split::Val).size()},
+        {"val_evaluated", val.size()},
+        {"unlabelled", {{"train", data.unlabelled(data::Split::Train)}, {"val", data.unlabelled(data::Split::Val)}}},
+        {"recordings_without_ground_truth", data.without_ground_truth()},
+        {"val_recordings", val_recordings(dataset)}}},
+      {"loss", loss_json(losses)},
+      {"val", metrics_json(evaluation.all)},
+      {"val_curve", val_curve},
+      {"samples_per_s", static_cast<double>(o.steps * o.batch) / std::max(1e-9, train_seconds)},
+      {"threads", at::get_num_threads()},
+      {"workers", o.workers},
+      {"out", o.out_dir},
+      {"encoder_weights_hash", encoder_weights_hash(*trainer.encoder)}};
+  // "total" is up to writing OUT (a few milliseconds for tiny).
+  // "train_data_wait": of "train", the time the trainer waited for a batch;
+  // "train_batch_build": worker time spent building the training batches.
+  summary["seconds"] = {{"index", index_seconds},       {"train", train_seconds},
+                        {"train_data_wait", wait_seconds}, {"train_batch_build", build_seconds},
+                        {"bn", bn_seconds},             {"validation", val_seconds},
+                        {"total", total.seconds()}};
+  nlohmann::json groups = nlohmann::json::object();
+  for (const auto& [g, m] : evaluation.by_group) groups[g] = metrics_json(m);
+  summary["val"]["by_task_group"] = groups;
+  write_outputs(trainer, o.config, summary, o.out_dir);
+  return summary;
+}
+
+}  // namespace sensvla::lidar

@@ -1,0 +1,77 @@
+// `sensvla demo` end to end at its smoke scale: every stage runs through the
+// real libraries and the report carries both tables, the three findings
+// (each stated as holding or not), the pictures and the stage timings; the
+// evaluations it keeps recompute to the numbers it reports; a directory
+// that is not a demo's is never overwritten.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/norm_stats.h"
+#include "eval/metrics.h"
+#include "test_util.h"
+
+namespace sensvla::eval {
+namespace {
+
+namespace fs = std::filesystem;
+using sensvla::testing::read_bytes;
+using sensvla::testing::run;
+using sensvla::testing::sensvla_binary;
+
+TEST(DemoCli, SmokeScaleProducesTheReport) {
+  sensvla::testing::TempDir tmp;
+  const std::string out = tmp.path() + "/demo";
+  auto r = run(sensvla_binary() + " demo --scale smoke --quiet --json --jobs 2 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_EQ(doc["scale"], "smoke");
+  ASSERT_EQ(doc["stages"].size(), 9u);
+  ASSERT_EQ(doc["findings"].size(), 3u);
+
+  const std::string report = read_bytes(out + "/report.md");
+  for (const char* needle : {"## Table I", "## Table II", "| no-bev |", "| loading | Δ vs baseline |",
+                             "Discard report", "## Time per stage", "v_x RMSE on the loading group"})
+    EXPECT_NE(report.find(needle), std::string::npos) << needle;
+  for (const auto& f : doc["findings"]) {
+    const std::string verdict = f["holds"].get<bool>() ? "**holds**" : "**does not hold**";
+    EXPECT_NE(report.find(f["claim"].get<std::string>() + ": " + verdict), std::string::npos) << f.dump();
+  }
+  ASSERT_GE(doc["pictures"].size(), 3u);
+  for (const auto& p : doc["pictures"]) {
+    const std::string png = read_bytes(out + "/" + p["file"].get<std::string>());
+    ASSERT_GT(png.size(), 8u) << p.dump();
+    EXPECT_EQ(png.substr(1, 3), "PNG");
+    EXPECT_NE(report.find("](" + p["file"].get<std::string>() + ")"), std::string::npos);
+  }
+  EXPECT_TRUE(fs::exists(out + "/bev/encoder.safetensors"));
+  EXPECT_TRUE(fs::exists(out + "/train/sensvla/loss.png"));
+
+  // The kept predictions recompute to the reported Agg of every ablation.
+  for (const char* model : {"baseline", "sensvla"}) {
+    std::ifstream in(out + "/eval/" + model + "/metrics.json");
+    const auto metrics = nlohmann::json::parse(in);
+    std::ifstream st(out + "/train/" + model + "/best/state.json");
+    const auto state = nlohmann::json::parse(st);
+    const NormStats stats = norm_stats_from_json(state["norm_stats"], "state.json");
+    const auto again = metrics_to_json(compute_metrics(read_predictions(out + "/eval/" + model + "/predictions.jsonl"), stats.action));
+    for (const auto& [name, a] : metrics["ablations"].items())
+      EXPECT_DOUBLE_EQ(a["agg_z"].get<double>(), again["ablations"][name]["agg_z"].get<double>()) << model << " " << name;
+    EXPECT_EQ(metrics["model"], model);
+  }
+
+  // A rerun replaces a demo directory, but refuses one that is not.
+  const std::string other = tmp.path() + "/not-a-demo";
+  fs::create_directories(other);
+  sensvla::testing::write_bytes(other + "/precious.txt", "keep me");
+  auto bad = run(sensvla_binary() + " demo --scale smoke --quiet --out " + other);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("not a previous demo directory"), std::string::npos) << bad.err;
+  EXPECT_EQ(read_bytes(other + "/precious.txt"), "keep me");
+}
+
+}  // namespace
+}  // namespace sensvla::eval
