@@ -282,8 +282,15 @@ TEST_F(VizTest, CliUnknownSamplesAndSequencesExitTwoWithoutPng) {
   const std::string good = " --checkpoint " + checkpoint("baseline");
   expect_bad_input({{good + " --sample 99", "validation split has"},
                     {good + " --sample seq_2@5", "no command tick"},
-                    {good + " --sequence nope", "no sequence 'nope'"},
-                    {good + " --time seq_2:50", "nearest usable sample"},
+                    {good + " --sequence nope", "no sequence 'nope'"}},
+                   " --data " + data_ + " --split " + split_, out_dir);
+}
+
+TEST_F(VizTest, CliBadTimeModeOrStepExitsTwoWithoutPng) {
+  const std::string out_dir = root_->path() + "/bad";
+  fs::create_directories(out_dir);
+  const std::string good = " --checkpoint " + checkpoint("baseline");
+  expect_bad_input({{good + " --time seq_2:50", "nearest usable sample"},
                     {good + " --sample 0 --sequence seq_2", "exactly one of"},
                     {good + " --sequence seq_2 --step 12", "--step 12"}},
                    " --data " + data_ + " --split " + split_, out_dir);
