@@ -21,6 +21,7 @@
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "data/transforms.h"
+#include "eval/observation.h"
 #include "eval/report.h"
 #include "policy/checkpoint.h"
 #include "policy/model.h"
@@ -50,22 +51,6 @@ torch::Tensor sample_noise(uint64_t seed, int64_t position, int draw, int64_t st
   const uint64_t s = splitmix64(splitmix64(splitmix64(seed) ^ uint64_t(position)) ^ uint64_t(draw));
   auto gen = at::detail::createCPUGenerator(s);
   return at::normal(0.0, 1.0, {steps, kActionDim}, gen, torch::TensorOptions().dtype(torch::kFloat32));
-}
-
-// The first statistic where the checkpoint and the data disagree, or "".
-std::string stats_difference(const ComponentStats& saved, const ComponentStats& data, const std::string& what) {
-  auto close = [](double a, double b) { return std::abs(a - b) <= 1e-9 * std::max({1.0, std::abs(a), std::abs(b)}); };
-  if (saved.size() != data.size()) return what + ": " + std::to_string(saved.size()) + " components vs " + std::to_string(data.size());
-  for (int i = 0; i < saved.size(); ++i) {
-    for (auto [name, a, b] : {std::tuple{"mean", saved.mean[i], data.mean[i]}, std::tuple{"std", saved.std[i], data.std[i]}}) {
-      if (!close(a, b)) {
-        std::ostringstream s;
-        s << what << "." << saved.names[i] << "." << name << ": checkpoint " << a << ", data " << b;
-        return s.str();
-      }
-    }
-  }
-  return "";
 }
 
 std::string abs_path(const std::string& p) { return fs::absolute(p).lexically_normal().string(); }
@@ -304,8 +289,7 @@ nlohmann::json evaluate(const EvalOptions& o) {
   std::string stats_note = "equal to the data's training split";
   if (!dataset.samples(data::Split::Train).empty()) {
     const NormStats data_stats = dataset.compute_stats();
-    std::string diff = stats_difference(state.stats.action, data_stats.action, "norm_stats.action");
-    if (diff.empty()) diff = stats_difference(state.stats.state, data_stats.state, "norm_stats.state");
+    const std::string diff = norm_stats_difference(state.stats, data_stats);
     if (!diff.empty()) {
       if (!o.allow_other_data) {
         throw_bad_input(o.checkpoint_dir + "/state.json: " + diff +
