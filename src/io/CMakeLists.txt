@@ -15,6 +15,7 @@ if(NOT SENSVLA_MODEL_ONLY)
   sensvla_library(sensvla_io
     SOURCES
       cdr.cpp
+      chunk_cache.cpp
       compression.cpp
       crc32.cpp
       image_codec.cpp

@@ -4,11 +4,14 @@
 #include "io/compression.h"
 
 #include <lz4frame.h>
+#include <sys/mman.h>
+#include <unistd.h>
 #include <zstd.h>
 
 #include <algorithm>
 #include <cstring>
 #include <memory>
+#include <new>
 
 #include "core/error.h"
 
@@ -67,12 +70,29 @@ bool lz4_decompress(const uint8_t* data, size_t size, ByteBuffer* out, std::stri
 
 }  // namespace
 
+void detail::BufferRelease::operator()(uint8_t* p) const {
+  if (mapped_bytes > 0) {
+    munmap(p, mapped_bytes);
+  } else {
+    delete[] p;
+  }
+}
+
 void ByteBuffer::resize(size_t n) {
   if (n > capacity_) {
     // Grow by at least half again, so a run of slightly larger chunks does
     // not reallocate every time.
     size_t capacity = std::max(n, capacity_ + capacity_ / 2);
-    std::unique_ptr<uint8_t[]> bigger(new uint8_t[capacity]);
+    std::unique_ptr<uint8_t[], Release> bigger;
+    if (storage_ == Storage::Mapping) {
+      const size_t page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+      capacity = (capacity + page - 1) / page * page;
+      void* p = mmap(nullptr, capacity, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+      if (p == MAP_FAILED) throw std::bad_alloc();
+      bigger = std::unique_ptr<uint8_t[], Release>(static_cast<uint8_t*>(p), Release{capacity});
+    } else {
+      bigger = std::unique_ptr<uint8_t[], Release>(new uint8_t[capacity], Release{0});
+    }
     if (size_ > 0) std::memcpy(bigger.get(), data_.get(), size_);
     data_ = std::move(bigger);
     capacity_ = capacity;

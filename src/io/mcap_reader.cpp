@@ -9,6 +9,7 @@
 #include <future>
 
 #include "core/error.h"
+#include "io/chunk_cache.h"
 #include "io/compression.h"
 #include "io/crc32.h"
 
@@ -315,25 +316,62 @@ McapReader::LoadedChunk McapReader::load_chunk(size_t index, ByteBuffer* buffer)
       return fail("stored Chunk holds " + std::to_string(h.records_size) + " bytes, uncompressed_size says " +
                      std::to_string(h.uncompressed_size));
     }
+    if (options_.verify_crcs && h.uncompressed_crc != 0) {
+      const uint32_t crc = crc32(stored, h.records_size);
+      if (crc != h.uncompressed_crc) {
+        return fail("Chunk CRC mismatch (stored " + hex32(h.uncompressed_crc) + ", computed " + hex32(crc) +
+                       "); its messages are skipped");
+      }
+    }
     out.records = stored;
     out.size = h.records_size;
-  } else {
-    std::string error;
-    if (!decompress(h.compression, stored, h.records_size, h.uncompressed_size, buffer, &error)) {
-      return fail("Chunk cannot be decompressed: " + error + "; its messages are skipped");
-    }
-    out.records = buffer->data();
-    out.size = buffer->size();
+    out.ok = true;
+    return out;
   }
-  if (options_.verify_crcs && h.uncompressed_crc != 0) {
-    uint32_t crc = crc32(out.records, out.size);
-    if (crc != h.uncompressed_crc) {
-      return fail("Chunk CRC mismatch (stored " + hex32(h.uncompressed_crc) + ", computed " + hex32(crc) +
-                     "); its messages are skipped");
+  ChunkCache* cache = options_.chunk_cache.get();
+  if (cache) {
+    // The key names the file and its size: a reader of another file under
+    // the same name (rewritten since) cannot be handed these records.
+    if (auto hit = cache->find(source_->name(), size_, at)) {
+      out.records = hit->data();
+      out.size = hit->size();
+      out.held = std::move(hit);
+      out.ok = true;
+      return out;
     }
+    // Its own mapping: a long-lived cached chunk must not take heap space
+    // that short-lived buffers (batch tensors) would otherwise reuse warm.
+    auto fresh = std::make_shared<ByteBuffer>(ByteBuffer::Storage::Mapping);
+    if (!decompress_checked(h, fresh.get(), &out.problem)) return out;
+    out.records = fresh->data();
+    out.size = fresh->size();
+    out.held = fresh;
+    cache->insert(source_->name(), size_, at, std::move(fresh));
+    out.ok = true;
+    return out;
   }
+  if (!decompress_checked(h, buffer, &out.problem)) return out;
+  out.records = buffer->data();
+  out.size = buffer->size();
   out.ok = true;
   return out;
+}
+
+bool McapReader::decompress_checked(const ChunkHeader& h, ByteBuffer* into, std::string* problem) const {
+  std::string error;
+  if (!decompress(h.compression, data_ + h.records_offset, h.records_size, h.uncompressed_size, into, &error)) {
+    *problem = "Chunk cannot be decompressed: " + error + "; its messages are skipped";
+    return false;
+  }
+  if (options_.verify_crcs && h.uncompressed_crc != 0) {
+    const uint32_t crc = crc32(into->data(), into->size());
+    if (crc != h.uncompressed_crc) {
+      *problem = "Chunk CRC mismatch (stored " + hex32(h.uncompressed_crc) + ", computed " + hex32(crc) +
+                 "); its messages are skipped";
+      return false;
+    }
+  }
+  return true;
 }
 
 bool McapReader::wanted_channel(uint16_t id, const ReadOptions& options, std::vector<char>* wanted) {

@@ -30,6 +30,8 @@
 
 namespace sensvla::io {
 
+class ChunkCache;
+
 struct Problem {
   uint64_t offset = 0;  // absolute file offset of the damaged record or field
   std::string message;
@@ -40,6 +42,10 @@ struct ReaderOptions {
   bool verify_crcs = true;      // chunk, summary and attachment CRCs (when non-zero)
   bool force_linear_scan = false;  // ignore the summary (tests, `inspect --scan`)
   ProblemCallback on_problem;   // optional; problems() collects them either way
+  // Optional, shared between readers: compressed chunks are looked up here
+  // before they are decompressed, and added once their CRC has been checked
+  // (chunk_cache.h). Stored chunks are views of the file and bypass it.
+  std::shared_ptr<ChunkCache> chunk_cache;
 };
 
 struct MessageView {
@@ -106,11 +112,15 @@ class McapReader {
     bool ok = false;
     const uint8_t* records = nullptr;
     size_t size = 0;
+    std::shared_ptr<const ByteBuffer> held;  // the cached records `records` points into
     std::string problem;  // why not ok; reported at the chunk's offset
   };
   // Decompresses (or views) the records of chunks_[index]. Touches no
   // reader state, so it may run on the prefetch thread.
   LoadedChunk load_chunk(size_t index, ByteBuffer* buffer) const;
+  // Decompresses the chunk's records into *into and checks their CRC;
+  // false with *problem set when either fails.
+  bool decompress_checked(const ChunkHeader& h, ByteBuffer* into, std::string* problem) const;
   void collect_chunk(size_t index, const uint8_t* records, size_t size, const ReadOptions& options,
                      const std::vector<char>& wanted, bool use_indexes, std::vector<Entry>* out);
   bool wanted_channel(uint16_t id, const ReadOptions& options, std::vector<char>* wanted);

@@ -1,6 +1,7 @@
 // MCAP writer and reader round trips: every compression, chunked and not,
 // with and without summary; indexed time-range and topic reads; metadata,
-// attachments, statistics and the summary layout.
+// attachments, statistics and the summary layout; the shared chunk cache
+// (same messages as an uncached read, its byte bound, damage not cached).
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -8,6 +9,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "io/chunk_cache.h"
 #include "io/crc32.h"
 #include "io/msg_definitions.h"
 #include "io/mcap_reader.h"
@@ -118,7 +120,7 @@ TEST_P(McapRoundTrip, EveryMessageComesBackInOrder) {
   EXPECT_EQ(att[0].data, "k: [1, 2, 3]\n");
   EXPECT_NE(att[0].crc, 0u);
   // A linear scan of the same file must agree with the indexed read.
-  McapReader scan(memory_source(bytes), {true, true, nullptr});
+  McapReader scan(memory_source(bytes), {true, true, nullptr, nullptr});
   EXPECT_FALSE(scan.indexed());
   auto scanned = read_all(scan);
   ASSERT_EQ(scanned.size(), msgs.size());
@@ -155,7 +157,7 @@ TEST(McapReader, TimeRangeAndTopicFilterUseTheIndex) {
     EXPECT_LE(m.log_time, q.end_time);
   }
   // The same query by linear scan gives the same answer.
-  McapReader scan(memory_source(bytes), {true, true, nullptr});
+  McapReader scan(memory_source(bytes), {true, true, nullptr, nullptr});
   auto scanned = read_all(scan, q);
   ASSERT_EQ(scanned.size(), msgs.size());
   for (size_t i = 0; i < msgs.size(); ++i) EXPECT_EQ(scanned[i].log_time, msgs[i].log_time);
@@ -314,6 +316,127 @@ TEST(McapWriter, RejectsUnknownChannelAndSchema) {
   McapWriter w(std::make_unique<StringSink>(&bytes));
   EXPECT_THROW(w.write_message(3, 0, 0, "x", 1), Error);
   EXPECT_THROW(w.add_channel(9, "/t", "cdr"), Error);
+}
+
+std::shared_ptr<const ByteBuffer> buffer_of(size_t n, uint8_t fill) {
+  auto b = std::make_shared<ByteBuffer>();
+  b->resize(n);
+  std::memset(b->data(), fill, n);
+  return b;
+}
+
+TEST(ChunkCache, StaysWithinItsByteBoundEvictingTheLeastRecentlyUsed) {
+  ChunkCache cache(1000);
+  cache.insert("a.mcap", 1, 0, buffer_of(400, 1));
+  cache.insert("a.mcap", 1, 400, buffer_of(400, 2));
+  ASSERT_TRUE(cache.find("a.mcap", 1, 0));  // now the most recently used
+  auto held = cache.find("a.mcap", 1, 400);
+  ASSERT_TRUE(held);
+  ASSERT_TRUE(cache.find("a.mcap", 1, 0));
+  cache.insert("a.mcap", 1, 800, buffer_of(400, 3));  // 1200 > 1000: evicts offset 400
+  auto s = cache.stats();
+  EXPECT_EQ(s.bytes, 800u);
+  EXPECT_EQ(s.entries, 2u);
+  EXPECT_EQ(s.evictions, 1u);
+  EXPECT_FALSE(cache.find("a.mcap", 1, 400));
+  EXPECT_TRUE(cache.find("a.mcap", 1, 0));
+  EXPECT_TRUE(cache.find("a.mcap", 1, 800));
+  // An evicted entry stays valid for whoever still holds it.
+  EXPECT_EQ(held->size(), 400u);
+  EXPECT_EQ(held->data()[399], 2);
+  // Other file, other size: other keys.
+  EXPECT_FALSE(cache.find("b.mcap", 1, 0));
+  EXPECT_FALSE(cache.find("a.mcap", 2, 0));
+  // Larger than the whole bound: not kept, nothing evicted for it.
+  cache.insert("a.mcap", 1, 1200, buffer_of(1001, 4));
+  EXPECT_FALSE(cache.find("a.mcap", 1, 1200));
+  EXPECT_EQ(cache.stats().bytes, 800u);
+  // Re-inserting a key replaces it without counting its bytes twice.
+  cache.insert("a.mcap", 1, 0, buffer_of(300, 5));
+  EXPECT_EQ(cache.stats().bytes, 700u);
+  EXPECT_EQ(cache.find("a.mcap", 1, 0)->data()[0], 5);
+  for (int i = 0; i < 50; ++i) {
+    cache.insert("c.mcap", 9, static_cast<uint64_t>(i), buffer_of(static_cast<size_t>(37 * (i % 7) + 1), 6));
+    EXPECT_LE(cache.stats().bytes, 1000u);
+  }
+}
+
+// Readers sharing a cache read exactly what an uncached reader reads, for
+// every compression; the second reader finds the first one's chunks.
+TEST(McapReader, SharedChunkCacheGivesTheSameMessages) {
+  for (Compression c : {Compression::Zstd, Compression::Lz4, Compression::None}) {
+    WriterOptions o;
+    o.compression = c;
+    o.chunk_size = 2048;
+    const std::string bytes = write_file(o, 50);
+    McapReader plain(memory_source(bytes));
+    ReadOptions q;
+    q.start_time = 1'000'000'000ull + 10 * 10'000'000ull;
+    q.end_time = 1'000'000'000ull + 30 * 10'000'000ull;
+    q.topics = {"/vehicle/command", "/sensors/lidar_front/points"};
+    const auto expected = read_all(plain, q), everything = read_all(plain);
+    ASSERT_GT(expected.size(), 10u);
+    auto cache = std::make_shared<ChunkCache>(64 << 20);
+    ReaderOptions ro;
+    ro.chunk_cache = cache;
+    McapReader first(memory_source(bytes), ro), second(memory_source(bytes), ro);
+    for (McapReader* r : {&first, &second, &first}) {
+      const auto got = read_all(*r, q);
+      ASSERT_EQ(got.size(), expected.size());
+      for (size_t i = 0; i < got.size(); ++i) {
+        EXPECT_EQ(got[i].topic, expected[i].topic);
+        EXPECT_EQ(got[i].log_time, expected[i].log_time);
+        EXPECT_EQ(got[i].data, expected[i].data) << "message " << i;
+      }
+    }
+    const auto ranged = cache->stats();  // the first read decompressed, the other two found
+    if (c != Compression::None) {
+      EXPECT_GT(ranged.misses, 1u);
+      EXPECT_EQ(ranged.hits, 2 * ranged.misses);
+    }
+    const auto all = read_all(second);
+    ASSERT_EQ(all.size(), everything.size());
+    for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(all[i].data, everything[i].data);
+    const auto s = cache->stats();
+    if (c == Compression::None) {
+      EXPECT_EQ(s.hits + s.misses, 0u);  // stored chunks are views of the file
+    } else {
+      EXPECT_EQ(s.entries, plain.chunk_indexes().size());
+    }
+  }
+}
+
+// A chunk whose CRC does not match is reported on every read and never
+// enters the cache; its neighbours are cached as usual.
+TEST(McapReader, DamagedChunkIsNotCached) {
+  WriterOptions o;
+  o.chunk_size = 2048;
+  std::string bytes = write_file(o, 50);
+  ChunkIndex victim;
+  {
+    McapReader r(memory_source(bytes));
+    ASSERT_GT(r.chunk_indexes().size(), 4u);
+    victim = r.chunk_indexes()[2];
+  }
+  // Flip a byte of the stored CRC (the chunk header's uncompressed_crc
+  // follows start, end and uncompressed_size): the data still decompresses.
+  const size_t crc_at = victim.chunk_start_offset + 9 + 8 + 8 + 8;
+  bytes[crc_at] = static_cast<char>(bytes[crc_at] ^ 0x5a);
+  auto cache = std::make_shared<ChunkCache>(64 << 20);
+  ReaderOptions ro;
+  ro.chunk_cache = cache;
+  McapReader r(memory_source(bytes), ro);
+  McapReader plain(memory_source(bytes));
+  const auto expected = read_all(plain);
+  for (int round = 0; round < 2; ++round) {
+    const size_t problems = r.problems().size();
+    const auto got = read_all(r);
+    ASSERT_EQ(got.size(), expected.size());
+    for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].data, expected[i].data);
+    ASSERT_EQ(r.problems().size(), problems + 1) << "round " << round;
+    EXPECT_NE(r.problems().back().message.find("CRC mismatch"), std::string::npos) << r.problems().back().message;
+  }
+  EXPECT_EQ(cache->stats().entries, r.chunk_indexes().size() - 1);
 }
 
 }  // namespace

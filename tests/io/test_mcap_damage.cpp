@@ -247,7 +247,7 @@ TEST(McapDamage, UnknownChannelIsReportedOnce) {
   size_t at = bytes.find("/task/prompt");
   ASSERT_NE(at, std::string::npos);
   bytes[at - 4 - 4] = 9;  // Channel: id u16, schema_id u16, topic length u32, topic
-  McapReader r(memory_source(bytes), {true, true, nullptr});
+  McapReader r(memory_source(bytes), {true, true, nullptr, nullptr});
   EXPECT_EQ(read_all(r).size(), 0u);
   size_t unknown = 0;
   for (const auto& p : r.problems()) unknown += p.message.find("unknown channel id 0") != std::string::npos;
