@@ -29,6 +29,11 @@ void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, con
   // points with the same time (a spinning lidar fires columns at once).
   int64_t cached_t = -1;
   Pose to_lf;
+  // Room for every point first, cut to the kept ones after: one size
+  // change per sweep instead of a five-float insert per point.
+  const size_t base = out->size();
+  out->resize(base + n * 5);
+  float* o = out->data() + base;
   for (size_t i = 0; i < n; ++i) {
     if (!std::isfinite(f[0][i]) || !std::isfinite(f[1][i]) || !std::isfinite(f[2][i]) || !std::isfinite(f[4][i]))
       continue;
@@ -39,9 +44,14 @@ void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, con
       cached_t = tp;
     }
     const Vec3 p = to_lf.apply({f[0][i], f[1][i], f[2][i]});
-    out->insert(out->end(), {static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]), f[3][i],
-                             static_cast<float>(static_cast<double>(t0 - tp) * 1e-9)});
+    o[0] = static_cast<float>(p[0]);
+    o[1] = static_cast<float>(p[1]);
+    o[2] = static_cast<float>(p[2]);
+    o[3] = f[3][i];
+    o[4] = static_cast<float>(static_cast<double>(t0 - tp) * 1e-9);
+    o += 5;
   }
+  out->resize(static_cast<size_t>(o - out->data()));
 }
 
 struct SampleAssembler::Wanted {
@@ -50,8 +60,12 @@ struct SampleAssembler::Wanted {
   int camera = -1, lidar = -1;
 };
 
-SampleAssembler::SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config)
-    : recording_(std::move(recording)), config_(config), cloud_(std::make_unique<io::msg::PointCloud2>()) {}
+SampleAssembler::SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
+                                 std::shared_ptr<io::ChunkCache> chunk_cache)
+    : recording_(std::move(recording)),
+      config_(config),
+      chunk_cache_(std::move(chunk_cache)),
+      cloud_(std::make_unique<io::msg::PointCloud2>()) {}
 
 SampleAssembler::~SampleAssembler() = default;
 
@@ -102,7 +116,11 @@ void decode_camera(const io::MessageView& m, bool raw, const std::string& where,
 
 void SampleAssembler::read_heavy(const std::vector<Wanted>& wanted, Sample* out, bool with_lidar, StageTimes* times) {
   const Recording& r = *recording_;
-  if (!reader_) reader_ = io::McapReader::open(r.path);
+  if (!reader_) {
+    io::ReaderOptions options;
+    options.chunk_cache = chunk_cache_;
+    reader_ = io::McapReader::open(r.path, options);
+  }
   io::ReadOptions read;
   read.start_time = UINT64_MAX;
   read.end_time = 0;

@@ -8,7 +8,9 @@
 // + t (the sweep stamp is the sweep START, t >= 0 the offset). Points later
 // than t0 (the tail of a sweep that started just before t0) are not yet
 // observable at t0 and are left out; non-finite points are skipped.
-// One assembler per worker thread: it keeps its own reader and buffers.
+// One assembler per worker thread: it keeps its own reader and buffers;
+// readers of several workers may share one chunk cache (io/chunk_cache.h),
+// so a chunk decompressed for one sample serves its neighbours too.
 // Torch-free.
 #pragma once
 
@@ -21,6 +23,7 @@
 #include "data/sample.h"
 
 namespace sensvla::io {
+class ChunkCache;
 class McapReader;
 namespace msg {
 struct PointCloud2;
@@ -48,7 +51,9 @@ void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, con
 
 class SampleAssembler {
  public:
-  SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config);
+  // `chunk_cache` may be null (every sample decompresses its chunks).
+  SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
+                  std::shared_ptr<io::ChunkCache> chunk_cache = nullptr);
   ~SampleAssembler();
 
   // Builds the full sample at a kept tick. `with_lidar` false leaves the
@@ -63,6 +68,7 @@ class SampleAssembler {
 
   std::shared_ptr<const Recording> recording_;
   DataConfig config_;
+  std::shared_ptr<io::ChunkCache> chunk_cache_;
   std::unique_ptr<io::McapReader> reader_;
   std::unique_ptr<io::msg::PointCloud2> cloud_;  // reused decode buffer
 };

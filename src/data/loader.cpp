@@ -99,6 +99,10 @@ Batch collate(const std::vector<Sample>& samples) {
 
 struct Loader::Worker {
   std::map<int, std::unique_ptr<SampleAssembler>> assemblers;  // by sequence
+  // Reused from batch to batch: their point and pixel buffers keep their
+  // capacity, so assembling a batch does not grow (and page-fault) ~1.5 MB
+  // per sample afresh. assemble() overwrites every field.
+  std::vector<Sample> samples;
   StageTimes times;
   std::thread thread;
 };
@@ -118,6 +122,7 @@ Loader::Loader(const Dataset& dataset, std::shared_ptr<const NormStats> stats, L
     refs_ = std::move(kept);
   }
   pipeline_ = make_pipeline(o.transforms, stats_);
+  if (o.chunk_cache_bytes > 0) chunk_cache_ = std::make_shared<io::ChunkCache>(o.chunk_cache_bytes);
   if (position_.batch < 0 || position_.batch > batches_per_epoch())
     throw_bad_input("loader: resume position batch " + std::to_string(position_.batch) + " is outside the epoch's " +
                     std::to_string(batches_per_epoch()) + " batches");
@@ -212,11 +217,14 @@ void Loader::work(Worker& w) {
 Batch Loader::build(Worker& w, int64_t b) {
   const int64_t first = b * options_.batch_size;
   const int64_t last = std::min<int64_t>(first + options_.batch_size, static_cast<int64_t>(order_.size()));
-  std::vector<Sample> samples(static_cast<size_t>(last - first));
+  std::vector<Sample>& samples = w.samples;
+  samples.resize(static_cast<size_t>(last - first));
   for (int64_t k = first; k < last; ++k) {
     const SampleRef& ref = refs_[order_[k]];
     auto& assembler = w.assemblers[ref.sequence];
-    if (!assembler) assembler = std::make_unique<SampleAssembler>(dataset_.recording(ref.sequence), dataset_.options().config);
+    if (!assembler)
+      assembler = std::make_unique<SampleAssembler>(dataset_.recording(ref.sequence), dataset_.options().config,
+                                                    chunk_cache_);
     Sample& s = samples[k - first];
     assembler->assemble(ref.t0, &s, options_.with_lidar, &w.times);
     // Seeded by the sample's position in the whole epoch (all ranks), so ranks draw independently.
@@ -257,6 +265,10 @@ std::optional<Batch> Loader::next() {
 StageTimes Loader::times() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return times_;
+}
+
+io::ChunkCache::Stats Loader::chunk_cache_stats() const {
+  return chunk_cache_ ? chunk_cache_->stats() : io::ChunkCache::Stats{};
 }
 
 }  // namespace sensvla::data

@@ -12,6 +12,12 @@
 // per-sample transform randomness is seeded from (seed, epoch, position in
 // the epoch), so a resumed run draws the same dropout masks.
 //
+// The workers' readers share one bounded cache of decompressed chunks
+// (io/chunk_cache.h): samples of one sequence that lie close in time (every
+// evaluation batch; training neighbours once the cache holds much of the
+// split) decompress each chunk once instead of once per sample. The cache
+// changes no byte of any batch.
+//
 // Legend: B batch, V = 2 views, H x W image, L history, A chunk, N points.
 #pragma once
 
@@ -31,6 +37,7 @@
 #include "data/assembler.h"
 #include "data/dataset.h"
 #include "data/transforms.h"
+#include "io/chunk_cache.h"
 
 namespace sensvla::data {
 
@@ -65,6 +72,11 @@ struct LoaderOptions {
   bool drop_last = true;
   bool with_lidar = true;  // false for the baseline model (no lidar loaded)
   int64_t stride = 1;      // > 1: only every stride-th sample of the split (evaluation subsampling)
+  // Decompressed chunks kept for the workers (0: none). 512 MiB holds 128
+  // chunks of the writer's 4 MiB, about two minutes of demo-preset
+  // recording: all of a short split, and the chunks a sample's neighbours
+  // need for longer ones.
+  uint64_t chunk_cache_bytes = uint64_t{512} << 20;
   TransformOptions transforms;
 };
 
@@ -91,6 +103,8 @@ class Loader {
   std::vector<int64_t> epoch_order(int64_t epoch) const;
   // Stage times summed over all workers so far.
   StageTimes times() const;
+  // Hits, misses and bytes of the chunk cache (all zero without one).
+  io::ChunkCache::Stats chunk_cache_stats() const;
 
  private:
   struct Worker;
@@ -104,6 +118,7 @@ class Loader {
   LoaderOptions options_;
   std::vector<SampleRef> refs_;
   std::vector<Transform> pipeline_;
+  std::shared_ptr<io::ChunkCache> chunk_cache_;  // shared by the workers' readers; null when disabled
   LoaderPosition position_;
 
   // Epoch state shared with the workers (guarded by mutex_).

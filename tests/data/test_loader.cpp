@@ -1,8 +1,10 @@
 // The batch loader: collation shapes, order independent of the number of
-// workers, disjoint rank shards that cover the epoch, exact resumption, and
-// the per-sample transform randomness tied to the position.
+// workers, disjoint rank shards that cover the epoch, exact resumption, the
+// per-sample transform randomness tied to the position, and batches that the
+// chunk cache leaves bit-identical.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <set>
 
 #include "data/dataset.h"
@@ -128,6 +130,82 @@ TEST_F(LoaderTest, ResumesExactlyAtTheSavedPosition) {
   auto tail = drain(resumed);
   head.insert(head.end(), tail.begin(), tail.end());
   EXPECT_EQ(head, all);
+}
+
+// Every tensor and label of two batches, bit for bit.
+void expect_same_batch(const Batch& a, const Batch& b, const std::string& what) {
+  EXPECT_EQ(a.sequences, b.sequences) << what;
+  EXPECT_EQ(a.t0_ns, b.t0_ns) << what;
+  EXPECT_EQ(a.prompts, b.prompts) << what;
+  EXPECT_EQ(a.task_groups, b.task_groups) << what;
+  const std::vector<std::pair<const char*, std::pair<torch::Tensor, torch::Tensor>>> tensors = {
+      {"images", {a.images, b.images}},   {"cameras_present", {a.cameras_present, b.cameras_present}},
+      {"state", {a.state, b.state}},      {"history", {a.history, b.history}},
+      {"history_keep", {a.history_keep, b.history_keep}},
+      {"history_present", {a.history_present, b.history_present}},
+      {"points", {a.points, b.points}},   {"point_batch", {a.point_batch, b.point_batch}},
+      {"actions", {a.actions, b.actions}}};
+  for (const auto& [name, t] : tensors) {
+    ASSERT_EQ(t.first.sizes(), t.second.sizes()) << what << ": " << name;
+    // Bitwise, NaN-safe: compare the bytes, not the values.
+    auto x = t.first.contiguous(), y = t.second.contiguous();
+    EXPECT_EQ(std::memcmp(x.data_ptr(), y.data_ptr(), x.numel() * x.element_size()), 0) << what << ": " << name;
+  }
+}
+
+// Recordings of many small chunks, so that a sample spans several and a
+// small cache must evict: with no cache, a cache smaller than the data and
+// a cache holding everything, every batch is the same to the last bit.
+TEST(LoaderChunkCache, CachedBatchesEqualUncachedOnes) {
+  testing::TempDir dir;
+  for (int i = 0; i < 2; ++i) {
+    testing::Fixture f;
+    f.duration_s = 4.6;
+    f.speed = 1.0 + i;
+    f.points_per_sweep = 200;
+    f.writer.chunk_size = 16 << 10;
+    testing::write_fixture(dir.file("seq_" + std::to_string(i) + ".mcap"), f);
+  }
+  DatasetOptions d;
+  d.dir = dir.path();
+  d.quiet = true;
+  d.config.val_fraction = 0;
+  Dataset dataset(d);
+  auto stats = std::make_shared<const NormStats>(dataset.compute_stats());
+  auto run = [&](uint64_t cache_bytes, bool shuffle, int workers, io::ChunkCache::Stats* cache = nullptr) {
+    LoaderOptions o;
+    o.batch_size = 3;
+    o.workers = workers;
+    o.shuffle = shuffle;
+    o.seed = 5;
+    o.transforms.history_step_dropout = 0.2;
+    o.chunk_cache_bytes = cache_bytes;
+    Loader l(dataset, stats, o);
+    std::vector<Batch> out;
+    while (auto b = l.next()) out.push_back(std::move(*b));
+    if (cache) *cache = l.chunk_cache_stats();
+    return out;
+  };
+  for (bool shuffle : {false, true}) {
+    const auto plain = run(0, shuffle, 1);
+    ASSERT_GE(plain.size(), 8u);
+    ASSERT_GT(plain[0].points.size(0), 0);
+    for (uint64_t bytes : {uint64_t{64} << 10, uint64_t{64} << 20}) {
+      io::ChunkCache::Stats cs;
+      const auto cached = run(bytes, shuffle, 2, &cs);
+      ASSERT_EQ(cached.size(), plain.size());
+      for (size_t k = 0; k < plain.size(); ++k)
+        expect_same_batch(plain[k], cached[k], "batch " + std::to_string(k) + ", cache " + std::to_string(bytes));
+      EXPECT_GT(cs.hits, 0u) << bytes;
+      EXPECT_LE(cs.bytes, bytes);
+      if (bytes == (uint64_t{64} << 10)) {
+        EXPECT_GT(cs.evictions, 0u);
+      }
+    }
+  }
+  io::ChunkCache::Stats none;
+  run(0, true, 1, &none);
+  EXPECT_EQ(none.hits + none.misses, 0u);  // disabled: no cache at all
 }
 
 }  // namespace
