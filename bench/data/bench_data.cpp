@@ -1,30 +1,39 @@
-// Benchmark: the dataset pipeline on recordings shaped like the simulator's
-// demo preset (docs/sim.md: two 16 x 512 lidars at 10 Hz, two 128 x 96 JPEG
-// cameras at 15 Hz, three IMUs at 100 Hz, odometry/joints/commands at 25 Hz),
-// synthesised here — or, with --data DIR, on real recordings (e.g. the output
-// of `sensvla simulate --preset demo`).
+// Benchmark: the dataset pipeline against what the `tiny` training step
+// consumes (issue 7: the loader must deliver >= 3x that).
 //
-// Prints: index time per recording, built and from the cache; loader samples
-// per second with 1 and 2 worker threads (full samples: both cameras decoded,
-// lidar accumulated over 0.5 s with per-point ego-motion compensation,
-// normalised, collated into tensors); time per sample by stage (read = MCAP
-// read + CDR decode, decode = JPEG, lidar = compensation, lowdim = state,
-// history and chunk); and, as the reference measured in the same run, the
-// bare reader: every message of the sample's time range read and
-// CDR-decoded without assembly, per sample.
+// Data: by default demo-preset recordings simulated here (`sensvla simulate
+// --preset demo`, the simulator library), or --data DIR, or --synthetic
+// recordings written here with the demo preset's shapes (two 16 x 512
+// lidars at 10 Hz, two 128 x 96 JPEG cameras at 15 Hz, three IMUs at 100 Hz,
+// odometry/joints/commands at 25 Hz).
 //
-//   bench_data [--data DIR] [--sequences N] [--seconds S] [--batches B] [--json]
+// Prints: index time per recording, built and from the cache; loader
+// samples per second with 1 and 2 worker threads for both models' inputs
+// (sensvla: both cameras decoded, lidar accumulated over 0.5 s with
+// per-point ego-motion compensation; baseline: no lidar), each normalised
+// and collated into tensors of the tiny batch size, shuffled, with the
+// chunk cache and without it (the loader before the cache); time per
+// sample by stage (read = MCAP read + decompression + CDR decode, decode =
+// JPEG, lidar = compensation, collate = tensors); the bare reader over
+// each sample's time range as a reference; then a few real tiny training
+// steps of each model (train_consumption.h) and the ratio loader / training
+// with "target >= 3x: met / not met".
+//
+//   bench_data [--data DIR | --synthetic] [--sequences N] [--seconds S] [--keep]
+//              [--batches B] [--train-steps N] [--no-train] [--tokenizer FILE] [--json]
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <sys/resource.h>
 #include <unistd.h>
 #include <random>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
 #include "core/timer.h"
 #include "data/dataset.h"
 #include "data/loader.h"
@@ -33,6 +42,8 @@
 #include "io/mcap_writer.h"
 #include "io/pointcloud.h"
 #include "io/ros_messages.h"
+#include "sim/simulator.h"
+#include "train_consumption.h"
 
 namespace {
 
@@ -137,18 +148,37 @@ void write_recording(const std::string& path, double seconds, int seq) {
   w.close();
 }
 
+// User + system CPU time of the whole process so far.
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 struct LoaderRun {
   double samples_per_s = 0;
+  // CPU time per sample over all threads: when 2 workers do not run twice
+  // as fast but cost the same CPU per sample, the cores were not there
+  // (other load), not contended inside the loader.
+  double cpu_ms_per_sample = 0;
   data::StageTimes times;
+  io::ChunkCache::Stats cache;
   int64_t samples = 0;
 };
 
-LoaderRun run_loader(const data::Dataset& d, std::shared_ptr<const NormStats> stats, int workers, int batches) {
+// `batches` batches of the tiny config's size (8), shuffled as training
+// draws them; with_lidar false is what the baseline model loads.
+LoaderRun run_loader(const data::Dataset& d, std::shared_ptr<const NormStats> stats, int workers, int batches,
+                     bool with_lidar, uint64_t cache_bytes) {
   data::LoaderOptions o;
   o.batch_size = 8;
   o.workers = workers;
   o.prefetch = 4;
+  o.with_lidar = with_lidar;
+  o.chunk_cache_bytes = cache_bytes;
   data::Loader loader(d, stats, o);
+  const double cpu0 = process_cpu_seconds();
   Stopwatch watch;
   LoaderRun r;
   for (int b = 0; b < batches; ++b) {
@@ -157,7 +187,9 @@ LoaderRun run_loader(const data::Dataset& d, std::shared_ptr<const NormStats> st
     r.samples += batch->size();
   }
   r.samples_per_s = static_cast<double>(r.samples) / watch.seconds();
+  r.cpu_ms_per_sample = 1e3 * (process_cpu_seconds() - cpu0) / static_cast<double>(std::max<int64_t>(1, r.samples));
   r.times = loader.times();
+  r.cache = loader.chunk_cache_stats();
   return r;
 }
 
@@ -186,93 +218,209 @@ double bare_read_per_sample(const data::Dataset& d, int samples) {
   return watch.seconds() / std::max(1, n);
 }
 
+struct Args {
+  std::string dir;
+  bool synthetic = false, keep = false, train = true, json = false;
+  int sequences = 4, batches = 120, train_steps = 10;
+  double seconds = 20;
+  std::string tokenizer;
+};
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw_bad_input(arg + ": expected a value");
+      return argv[++i];
+    };
+    auto number = [&](double lo) {
+      const std::string v = value();
+      size_t used = 0;
+      double x = 0;
+      try {
+        x = std::stod(v, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != v.size() || !(x >= lo)) throw_bad_input(arg + ": '" + v + "' is not a number >= " + std::to_string(static_cast<int>(lo)));
+      return x;
+    };
+    if (arg == "--data") a.dir = value();
+    else if (arg == "--synthetic") a.synthetic = true;
+    else if (arg == "--sequences") a.sequences = static_cast<int>(number(1));
+    else if (arg == "--seconds") a.seconds = number(4);
+    else if (arg == "--keep") a.keep = true;
+    else if (arg == "--batches") a.batches = static_cast<int>(number(1));
+    else if (arg == "--train-steps") a.train_steps = static_cast<int>(number(3));
+    else if (arg == "--no-train") a.train = false;
+    else if (arg == "--tokenizer") a.tokenizer = value();
+    else if (arg == "--json") a.json = true;
+    else throw_bad_input("unknown argument '" + arg + "' (usage: bench_data [--data DIR | --synthetic] [--sequences N] "
+                         "[--seconds S] [--keep] [--batches B] [--train-steps N] [--no-train] [--tokenizer FILE] [--json])");
+  }
+  if (!a.dir.empty() && a.synthetic) throw_bad_input("--data and --synthetic exclude each other");
+  return a;
+}
+
+// Demo-preset sequences from the simulator (mixed scenarios, the preset's
+// faults), as `sensvla simulate --preset demo` writes them.
+void simulate_demo(const std::string& dir, int sequences, double seconds) {
+  sim::SimOptions so;
+  so.duration_s = seconds;
+  sim::validate(so);
+  sim::simulate_dataset(so, dir, sequences, 2);
+}
+
+nlohmann::json loader_json(const LoaderRun& r) {
+  const double per = 1e3 / static_cast<double>(std::max<int64_t>(1, r.times.samples));
+  const auto& t = r.times;
+  const uint64_t lookups = r.cache.hits + r.cache.misses;
+  return {{"samples_per_s", r.samples_per_s},
+          {"cpu_ms_per_sample", r.cpu_ms_per_sample},
+          {"ms_per_sample",
+           {{"read", t.read_s * per}, {"decode", t.decode_s * per}, {"lidar", t.lidar_s * per},
+            {"lowdim", t.lowdim_s * per}, {"transforms", t.transform_s * per}, {"collate", t.collate_s * per}}},
+          {"chunk_cache", {{"hits", r.cache.hits}, {"misses", r.cache.misses},
+                           {"hit_rate", lookups ? static_cast<double>(r.cache.hits) / static_cast<double>(lookups) : 0.0},
+                           {"bytes", r.cache.bytes}}}};
+}
+
+void print_loader(const char* what, const LoaderRun& r) {
+  const double per = 1e3 / static_cast<double>(std::max<int64_t>(1, r.times.samples));
+  const auto& t = r.times;
+  const uint64_t lookups = r.cache.hits + r.cache.misses;
+  std::printf("    %-30s %7.1f samples/s, CPU %.2f ms/sample | per sample: read %.2f ms, jpeg %.2f ms, lidar %.2f ms,"
+              " lowdim %.3f ms, transforms %.3f ms, collate %.2f ms",
+              what, r.samples_per_s, r.cpu_ms_per_sample, t.read_s * per, t.decode_s * per, t.lidar_s * per, t.lowdim_s * per,
+              t.transform_s * per, t.collate_s * per);
+  if (lookups) std::printf(" | cache hits %.0f%%", 100.0 * static_cast<double>(r.cache.hits) / static_cast<double>(lookups));
+  std::printf("\n");
+}
+
+int run(const Args& a, const std::string& dir, const std::string& scratch) {
+  std::filesystem::remove_all(dir + "/index");
+  data::DatasetOptions o;
+  o.dir = dir;
+  o.quiet = true;
+  o.config.val_fraction = 0;
+  Stopwatch w;
+  data::Dataset built(o);
+  const double index_s = w.seconds();
+  w = Stopwatch();
+  data::Dataset cached(o);
+  const double cached_s = w.seconds();
+  if (built.samples(data::Split::Train).empty()) throw_bad_input(dir + ": no usable samples");
+  const auto stats = std::make_shared<const NormStats>(built.compute_stats());
+  const size_t n_seq = built.sequences().size();
+  // Every recording's time series in memory first, so no timed run pays the load.
+  w = Stopwatch();
+  for (size_t i = 0; i < n_seq; ++i) cached.recording(static_cast<int>(i));
+  const double load_s = w.seconds();
+
+  const uint64_t cache_bytes = data::LoaderOptions{}.chunk_cache_bytes;
+  struct Mode {
+    const char* model;
+    bool lidar;
+  };
+  const Mode modes[] = {{"sensvla", true}, {"baseline", false}};
+  nlohmann::json loader = nlohmann::json::object();
+  std::vector<std::pair<std::string, LoaderRun>> runs;  // (label, run), in the order printed
+  std::map<std::string, double> best;                   // model -> 2-worker rate with the cache
+  for (const Mode& m : modes) {
+    for (int workers : {1, 2}) {
+      for (bool with_cache : {true, false}) {
+        const LoaderRun r = run_loader(cached, stats, workers, a.batches, m.lidar, with_cache ? cache_bytes : 0);
+        const std::string suffix = with_cache ? "" : "/no_cache";
+        loader[std::string(m.model) + "/workers_" + std::to_string(workers) + suffix] = loader_json(r);
+        runs.emplace_back(std::string(m.model) + ", " + std::to_string(workers) + " worker" + (workers > 1 ? "s" : "") +
+                              (with_cache ? "" : ", no cache"),
+                          r);
+        if (workers == 2 && with_cache) best[m.model] = r.samples_per_s;
+      }
+    }
+  }
+  const double bare = bare_read_per_sample(built, 64);
+
+  nlohmann::json j = {
+      {"data", a.synthetic ? "synthetic demo-preset-shaped recordings" : a.dir.empty() ? "simulated demo preset" : dir},
+      {"sequences", n_seq},
+      {"samples", built.report()["samples"]},
+      {"index_s_per_recording", index_s / static_cast<double>(n_seq)},
+      {"index_cached_s_per_recording", cached_s / static_cast<double>(n_seq)},
+      {"recording_load_s_per_recording", load_s / static_cast<double>(n_seq)},
+      {"batch_size", 8},
+      {"batches_per_run", a.batches},
+      {"chunk_cache_bytes", cache_bytes},
+      {"loader", loader},
+      {"reference_bare_read_ms_per_sample", bare * 1e3},
+  };
+  if (!a.json) {
+    std::printf("dataset pipeline on %s: %zu sequences, %lld samples\n", j["data"].get<std::string>().c_str(), n_seq,
+                static_cast<long long>(j["samples"]["train"].get<int64_t>()));
+    std::printf("  index: %.3f s per recording built, %.4f s from the cache; recording load %.3f s per recording\n",
+                index_s / static_cast<double>(n_seq), cached_s / static_cast<double>(n_seq),
+                load_s / static_cast<double>(n_seq));
+    std::printf("  loader (%d shuffled batches of 8 per run; chunk cache %llu MiB):\n", a.batches,
+                static_cast<unsigned long long>(cache_bytes >> 20));
+    for (const auto& [label, r] : runs) print_loader(label.c_str(), r);
+    std::printf("  reference, bare MCAP read + CDR decode of each sample's range: %.2f ms per sample\n", bare * 1e3);
+  }
+  if (a.train) {
+    const auto rates = bench::measure_tiny_training(dir, scratch, a.tokenizer, a.train_steps, 2);
+    nlohmann::json tj = nlohmann::json::object();
+    if (!a.json) std::printf("  tiny training step (train::train, %d steps, median after 2 warm-up steps):\n", a.train_steps);
+    for (const auto& r : rates) {
+      const double ratio = best.at(r.model) / std::max(r.samples_per_s, 1e-9);
+      const bool met = ratio >= 3.0;
+      tj[r.model] = {{"samples_per_s", r.samples_per_s}, {"step_samples_per_s", r.step_rates},
+                     {"run_s", r.run_seconds},           {"loader_samples_per_s_2_workers", best.at(r.model)},
+                     {"ratio", ratio},                   {"target_3x_met", met}};
+      if (!a.json)
+        std::printf("    %-8s consumes %.1f samples/s; loader (2 workers) %.1f -> %.2fx; target >= 3x: %s\n",
+                    r.model.c_str(), r.samples_per_s, best.at(r.model), ratio, met ? "met" : "not met");
+    }
+    j["training"] = tj;
+  }
+  if (a.json) std::printf("%s\n", j.dump(2).c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dir;
-  int sequences = 3, batches = 12;
-  double seconds = 20;
-  bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--data") dir = value();
-    else if (a == "--sequences") sequences = std::stoi(value());
-    else if (a == "--seconds") seconds = std::stod(value());
-    else if (a == "--batches") batches = std::stoi(value());
-    else if (a == "--json") json = true;
-    else {
-      std::fprintf(stderr, "usage: bench_data [--data DIR] [--sequences N] [--seconds S] [--batches B] [--json]\n");
-      return 2;
-    }
-  }
-  const bool synthetic = dir.empty();
-  if (synthetic) {
-    dir = (std::filesystem::temp_directory_path() / ("sensvla-bench-data-" + std::to_string(getpid()))).string();
-    std::filesystem::create_directories(dir);
-    for (int s = 0; s < sequences; ++s) write_recording(dir + "/seq_" + std::to_string(s) + ".mcap", seconds, s);
-  }
+  std::string dir, scratch;
+  bool remove_data = false;
+  int rc = 0;
   try {
-    std::filesystem::remove_all(dir + "/index");
-    data::DatasetOptions o;
-    o.dir = dir;
-    o.quiet = true;
-    o.config.val_fraction = 0;
-    Stopwatch w;
-    data::Dataset built(o);
-    const double index_s = w.seconds();
-    w = Stopwatch();
-    data::Dataset cached(o);
-    const double cached_s = w.seconds();
-    const auto stats = std::make_shared<const NormStats>(built.compute_stats());
-    const size_t n_seq = built.sequences().size();
-    // Every recording's time series in memory first, so neither timed run
-    // pays the load (the first would, the second would find them loaded).
-    w = Stopwatch();
-    for (size_t i = 0; i < n_seq; ++i) cached.recording(static_cast<int>(i));
-    const double load_s = w.seconds();
-    const LoaderRun one = run_loader(cached, stats, 1, batches), two = run_loader(cached, stats, 2, batches);
-    const double bare = bare_read_per_sample(built, 64);
-    const data::StageTimes& t = one.times;
-    const double per = 1e3 / std::max<int64_t>(1, t.samples);
-    nlohmann::json j = {
-        {"data", synthetic ? "synthetic demo-preset recordings" : dir},
-        {"sequences", n_seq},
-        {"samples", built.report()["samples"]},
-        {"index_s_per_recording", index_s / n_seq},
-        {"index_cached_s_per_recording", cached_s / n_seq},
-        {"recording_load_s_per_recording", load_s / n_seq},
-        {"loader_samples_per_s", {{"workers_1", one.samples_per_s}, {"workers_2", two.samples_per_s}}},
-        {"scaling_2_vs_1", two.samples_per_s / one.samples_per_s},
-        {"ms_per_sample_1_worker",
-         {{"read", t.read_s * per}, {"decode", t.decode_s * per}, {"lidar", t.lidar_s * per}, {"lowdim", t.lowdim_s * per},
-          {"transforms", t.transform_s * per}, {"collate", t.collate_s * per},
-          {"total", 1e3 / one.samples_per_s}}},
-        {"reference_bare_read_ms_per_sample", bare * 1e3},
-        {"assembly_vs_bare_read", (1.0 / one.samples_per_s) / bare},
-    };
-    if (json) {
-      std::printf("%s\n", j.dump(2).c_str());
-    } else {
-      std::printf("dataset pipeline on %s: %zu sequences, %lld train samples\n", j["data"].get<std::string>().c_str(), n_seq,
-                  static_cast<long long>(j["samples"]["train"].get<int64_t>()));
-      std::printf("  index: %.3f s per recording built, %.4f s from the cache (%.0fx)\n", index_s / n_seq,
-                  cached_s / n_seq, index_s / cached_s);
-      std::printf("  recording load for assembly: %.3f s per recording (once per dataset, shared by the workers; 0 when the index was just built)\n", load_s / n_seq);
-      std::printf("  loader: %.1f samples/s with 1 worker, %.1f with 2 (%.2fx)\n", one.samples_per_s, two.samples_per_s,
-                  two.samples_per_s / one.samples_per_s);
-      std::printf("  per sample (1 worker): read %.2f ms, jpeg decode %.2f ms, lidar accumulation %.2f ms, lowdim %.3f ms,"
-                  " transforms %.3f ms, collate %.2f ms\n",
-                  t.read_s * per, t.decode_s * per, t.lidar_s * per, t.lowdim_s * per, t.transform_s * per,
-                  t.collate_s * per);
-      std::printf("  reference, bare MCAP read + CDR decode of the same range: %.2f ms per sample (assembly %.2fx of it)\n",
-                  bare * 1e3, (1.0 / one.samples_per_s) / bare);
+    const Args a = parse_args(argc, argv);
+    scratch = (std::filesystem::temp_directory_path() / ("sensvla-bench-data-" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(scratch);
+    dir = a.dir;
+    if (dir.empty()) {
+      dir = scratch + "/recordings";
+      std::filesystem::create_directories(dir);
+      remove_data = !a.keep;
+      if (a.synthetic) {
+        for (int s = 0; s < a.sequences; ++s) write_recording(dir + "/seq_" + std::to_string(s) + ".mcap", a.seconds, s);
+      } else {
+        simulate_demo(dir, a.sequences, a.seconds);
+      }
+      if (a.keep) std::fprintf(stderr, "bench_data: recordings kept in %s\n", dir.c_str());
     }
+    rc = run(a, dir, scratch + "/work");
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_data: %s\n", e.what());
+    rc = e.exit_code();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_data: %s\n", e.what());
-    if (synthetic) std::filesystem::remove_all(dir);
-    return 2;
+    rc = 2;
   }
-  if (synthetic) std::filesystem::remove_all(dir);
-  return 0;
+  if (!scratch.empty()) {
+    std::error_code ec;
+    std::filesystem::remove_all(scratch + "/work", ec);
+    if (remove_data) std::filesystem::remove_all(scratch, ec);
+    else if (std::filesystem::is_empty(scratch, ec)) std::filesystem::remove(scratch, ec);
+  }
+  return rc;
 }
