@@ -19,7 +19,7 @@ find_package(fastcdr REQUIRED)
 find_library(SENSVLA_FUZZ_LZ4 NAMES lz4 REQUIRED)
 find_package(ZLIB REQUIRED)
 set(SENSVLA_IO_FUZZ_SOURCES
-  ${SRC}/io/cdr.cpp ${SRC}/io/compression.cpp ${SRC}/io/crc32.cpp ${SRC}/io/mcap_reader.cpp
+  ${SRC}/io/cdr.cpp ${SRC}/io/chunk_cache.cpp ${SRC}/io/compression.cpp ${SRC}/io/crc32.cpp ${SRC}/io/mcap_reader.cpp
   ${SRC}/io/mcap_records.cpp ${SRC}/io/mcap_writer.cpp ${SRC}/io/msg_definitions.cpp
   ${SRC}/io/ros_messages.cpp ${SRC}/io/pointcloud.cpp ${SRC}/io/sources.cpp
   ${SRC}/core/error.cpp ${SRC}/core/mapped_file.cpp ${SRC}/core/atomic_file.cpp)
