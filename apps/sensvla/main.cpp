@@ -10,6 +10,7 @@
 #include "command.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/torch_compat.h"
 
 namespace sensvla::cli {
 
@@ -22,6 +23,9 @@ std::vector<CommandEntry>& command_registry() {
 
 int main(int argc, char** argv) {
   using namespace sensvla;
+  // LibTorch's own warnings (beta-API notices and the like) go to the debug
+  // log, so a failing command still prints exactly one error line.
+  compat::WarningRedirect torch_warnings([](const std::string& msg) { SENSVLA_LOG(Debug) << "torch: " << msg; });
   CLI::App app{"sensVLA: vision-language-action policy for an autonomous wheel loader"};
   app.set_version_flag("--version", std::string("sensvla ") + SENSVLA_VERSION);
   app.require_subcommand(1);

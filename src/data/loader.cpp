@@ -5,18 +5,12 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/splitmix.h"
 #include "core/timer.h"
 
 namespace sensvla::data {
 
 namespace {
-
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
 
 torch::Tensor bools(const std::vector<uint8_t>& v, std::vector<int64_t> shape) {
   auto t = torch::empty(shape, torch::kBool);

@@ -14,7 +14,7 @@ namespace {
 namespace nn = torch::nn;
 
 nn::Linear linear(int64_t in, int64_t out, bool bias) { return nn::Linear(nn::LinearOptions(in, out).bias(bias)); }
-nn::LayerNorm layer_norm(int64_t width) { return nn::LayerNorm(nn::LayerNormOptions({width})); }
+compat::LayerNorm layer_norm(int64_t width) { return compat::LayerNorm(nn::LayerNormOptions({width})); }
 
 // [b, L, D] -> [b, h, L, D / h]
 torch::Tensor split_heads(const torch::Tensor& x, int64_t heads) {

@@ -26,6 +26,7 @@
 
 #include "core/config.h"
 #include "lidar/encoder.h"
+#include "core/torch_compat.h"
 
 namespace sensvla::lidar {
 
@@ -35,7 +36,7 @@ struct ResamplerLayerImpl : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& latents, const torch::Tensor& inputs);
 
   int64_t heads = 0;
-  torch::nn::LayerNorm norm_latents{nullptr}, norm_inputs{nullptr}, norm_mlp{nullptr};  // [D]
+  compat::LayerNorm norm_latents{nullptr}, norm_inputs{nullptr}, norm_mlp{nullptr};  // [D]
   torch::nn::Linear q{nullptr}, k{nullptr}, v{nullptr}, o{nullptr};                   // [D, D], no bias
   torch::nn::Linear fc1{nullptr}, fc2{nullptr};                                       // [4D, D], [D, 4D]
 };
@@ -56,7 +57,7 @@ struct BevTokenizerImpl : torch::nn::Module {
   torch::Tensor col_embed;              // [W, D]: and per BEV column (x)
   torch::Tensor latents;                // [T, D]
   torch::nn::ModuleList layers{nullptr};  // resampler_depth ResamplerLayer
-  torch::nn::LayerNorm norm_out{nullptr};  // [D]
+  compat::LayerNorm norm_out{nullptr};  // [D]
 };
 TORCH_MODULE(BevTokenizer);
 

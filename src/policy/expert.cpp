@@ -29,7 +29,7 @@ const char* cross_source_name(CrossSource source) {
 }
 
 namespace {
-torch::nn::LayerNorm layer_norm(int64_t width) { return torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})); }
+compat::LayerNorm layer_norm(int64_t width) { return compat::LayerNorm(torch::nn::LayerNormOptions({width})); }
 }  // namespace
 
 ExpertLayerImpl::ExpertLayerImpl(int64_t width, int64_t heads, double dropout_, bool cross, CrossSource source_)

@@ -36,6 +36,7 @@
 
 #include "core/norm_stats.h"  // kActionDim
 #include "policy/attention.h"
+#include "core/torch_compat.h"
 
 namespace sensvla {
 struct ExpertConfig;
@@ -70,7 +71,7 @@ struct ExpertLayerImpl : torch::nn::Module {
   bool has_cross;
   CrossSource source;
   double dropout;
-  torch::nn::LayerNorm norm_self{nullptr}, norm_cross{nullptr}, norm_ff{nullptr};
+  compat::LayerNorm norm_self{nullptr}, norm_cross{nullptr}, norm_ff{nullptr};
   Attention self_attn{nullptr}, cross_attn{nullptr};
   FeedForward ff{nullptr};
   torch::Tensor gate;  // [1], BEV layers only; tanh(0) = 0 at init
@@ -101,7 +102,7 @@ struct ActionExpertImpl : torch::nn::Module {
   torch::nn::Linear time_fc1{nullptr};    // [W, time_dim]
   torch::nn::Linear time_fc2{nullptr};    // [W, W]
   torch::nn::ModuleList layers{nullptr};  // ExpertLayer x expert.layers
-  torch::nn::LayerNorm norm_out{nullptr};
+  compat::LayerNorm norm_out{nullptr};
   torch::nn::Linear out_proj{nullptr};  // [6, W]
 };
 TORCH_MODULE(ActionExpert);

@@ -11,13 +11,13 @@ namespace {
 // "layers.<i>.attn.q.weight" etc.
 struct ResamplerLayerImpl : torch::nn::Module {
   ResamplerLayerImpl(int64_t width, int64_t heads) {
-    norm_q = register_module("norm_q", torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})));
-    norm_kv = register_module("norm_kv", torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})));
+    norm_q = register_module("norm_q", compat::LayerNorm(torch::nn::LayerNormOptions({width})));
+    norm_kv = register_module("norm_kv", compat::LayerNorm(torch::nn::LayerNormOptions({width})));
     attn = register_module("attn", Attention(width, heads));
-    norm_ff = register_module("norm_ff", torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})));
+    norm_ff = register_module("norm_ff", compat::LayerNorm(torch::nn::LayerNormOptions({width})));
     ff = register_module("ff", FeedForward(width));
   }
-  torch::nn::LayerNorm norm_q{nullptr}, norm_kv{nullptr}, norm_ff{nullptr};
+  compat::LayerNorm norm_q{nullptr}, norm_kv{nullptr}, norm_ff{nullptr};
   Attention attn{nullptr};
   FeedForward ff{nullptr};
 };
@@ -40,7 +40,7 @@ ResamplerImpl::ResamplerImpl(int64_t width, int64_t heads, int64_t n_latents, in
   latents = register_parameter("latents", torch::randn({n_latents, width}) * 0.02);
   layers = register_module("layers", torch::nn::ModuleList());
   for (int64_t i = 0; i < depth; ++i) layers->push_back(ResamplerLayer(width, heads));
-  norm_out = register_module("norm_out", torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})));
+  norm_out = register_module("norm_out", compat::LayerNorm(torch::nn::LayerNormOptions({width})));
 }
 
 torch::Tensor ResamplerImpl::forward(const torch::Tensor& inputs, const torch::Tensor& mask) {

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "policy/attention.h"
+#include "core/torch_compat.h"
 
 namespace sensvla {
 struct HistoryConfig;
@@ -41,7 +42,7 @@ struct ResamplerImpl : torch::nn::Module {
 
   torch::Tensor latents;                  // [N, W]
   torch::nn::ModuleList layers{nullptr};  // depth x {norm_q, norm_kv, attn, norm_ff, ff}
-  torch::nn::LayerNorm norm_out{nullptr};
+  compat::LayerNorm norm_out{nullptr};
 };
 TORCH_MODULE(Resampler);
 

@@ -40,7 +40,11 @@ struct LayerNormImpl : torch::nn::Module {
     bias = register_parameter("bias", torch::empty({dim}, options), false);
   }
   // x [..., D] -> [..., D]
-  torch::Tensor forward(const torch::Tensor& x) { return torch::layer_norm(x, {weight.size(0)}, weight, bias, eps); }
+  // (The input is cast to the weight's dtype: under CPU autocast a matmul hands
+  // over bf16, which LibTorch 1.13's CPU layer_norm rejects with float weights.)
+  torch::Tensor forward(const torch::Tensor& x) {
+    return torch::layer_norm(x.to(weight.scalar_type()), {weight.size(0)}, weight, bias, eps);
+  }
   double eps;
   torch::Tensor weight;  // [D]
   torch::Tensor bias;    // [D]

@@ -1,0 +1,16 @@
+// splitmix64 (Steele, Lea, Flood 2014): a 64-bit mixing step used to derive
+// independent seeds from (seed, epoch, position, draw) tuples. Torch-free.
+#pragma once
+
+#include <cstdint>
+
+namespace sensvla {
+
+inline uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+}  // namespace sensvla
