@@ -129,10 +129,14 @@ ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimers* timers)
   const int64_t b = in.batch();
   const auto dev = device();
   StageScope scope(timers, "bev", dev);
-  TORCH_CHECK(in.points.defined() && in.points.dim() == 2 && in.points.size(1) == lidar::kPointDims,
-              "model input: sensvla needs points [N, 5]");
   torch::Tensor map;  // [B, C_B, H, W]
-  {
+  if (in.bev_map.defined()) {
+    TORCH_CHECK(in.bev_map.dim() == 4 && in.bev_map.size(0) == b, "model input: bev_map must be [", b,
+                ", C_B, H, W], found ", in.bev_map.sizes());
+    map = in.bev_map.to(dev, torch::kFloat32);
+  } else {
+    TORCH_CHECK(in.points.defined() && in.points.dim() == 2 && in.points.size(1) == lidar::kPointDims,
+                "model input: sensvla needs points [N, 5]");
     torch::NoGradGuard frozen;
     auto batch_index = in.point_batch.defined()
                            ? in.point_batch.to(dev)

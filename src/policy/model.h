@@ -60,6 +60,8 @@ struct ModelInput {
   torch::Tensor point_batch;      // [N] int64 sample of each point
   torch::Tensor bev_present;      // [B] bool or undefined: false masks the BEV tokens
   torch::Tensor bev_keep;         // [B, Tb] bool or undefined: BEV token dropout (training)
+  torch::Tensor bev_map;          // [B, C_B, H, W] the frozen encoder's output computed earlier
+                                  // (a cache), or undefined: encode `points`
   int64_t batch() const { return static_cast<int64_t>(vlm.ids.size()); }
 };
 

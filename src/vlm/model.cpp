@@ -116,7 +116,7 @@ BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, std::vector<torch::
   auto embeds = language_model->embed_tokens(ids).reshape({b * t, d});  // [B·T, D]
   std::vector<torch::Tensor> deepstack;
   if (!in.grids.empty()) {
-    auto vision = visual(in.pixel_values, in.grids);
+    auto vision = in.vision ? *in.vision : visual(in.pixel_values, in.grids);
     auto rows = out.image_mask.reshape({-1}).nonzero().squeeze(1);
     embeds = embeds.index_copy(0, rows, vision.embeds.to(embeds.scalar_type()));
     deepstack = std::move(vision.deepstack);

@@ -22,6 +22,7 @@
 #include <torch/types.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -52,6 +53,9 @@ struct BackboneInput {
   torch::Tensor pixel_values;             // [N, P] every view of every sample, in order (or undefined)
   std::vector<Grid> grids;                // one per view
   torch::Tensor state;                    // [B, 20] normalised state, or undefined: no state token
+  // The vision tower's output for every grid, in order, computed earlier
+  // (a frozen-encoder cache); none: run the tower on pixel_values.
+  std::optional<VisionOutput> vision;
 };
 
 using Range = std::pair<int64_t, int64_t>;  // [begin, end) token indexes
