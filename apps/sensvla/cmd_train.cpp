@@ -18,10 +18,10 @@ namespace sensvla::cli {
 namespace {
 
 struct TrainArgs {
-  std::string config, data, out, model = "sensvla", vlm, bev, split;
+  std::string config, data, out, model = "sensvla", vlm, bev, split, device = "auto", cache_dir;
   std::vector<std::string> overrides;
-  bool resume = false, json = false, quiet = false;
-  int64_t max_steps = 0, val_every = 0, val_batches = 0;
+  bool resume = false, json = false, quiet = false, no_cache = false;
+  int64_t max_steps = 0, val_every = 0, val_batches = 0, dump_gradients = 0;
   int threads = 0, workers = 2, image_width = 0, image_height = 0;
   std::optional<int64_t> seed;
 };
@@ -44,6 +44,10 @@ void run_train(const TrainArgs& a) {
   o.workers = a.workers;
   o.image_width = a.image_width;
   o.image_height = a.image_height;
+  o.device = a.device;
+  o.cache_encoders = !a.no_cache;
+  o.cache_dir = a.cache_dir;
+  o.dump_gradients_step = a.dump_gradients;
   o.quiet = a.quiet || a.json;
   auto summary = train::train(o);
   if (a.json) {
@@ -54,6 +58,11 @@ void run_train(const TrainArgs& a) {
               static_cast<long long>(summary["steps"].get<int64_t>()), summary["final_loss"].get<double>(),
               summary["best_val_agg_z"].is_null() ? "n/a" : std::to_string(summary["best_val_agg_z"].get<double>()).c_str(),
               summary["samples_per_s"].get<double>(), summary["seconds"].get<double>());
+  if (const auto& c = summary["encoder_cache"]; !c.is_null()) {
+    std::printf("encoder cache %s: %lld hits, %lld misses, %.1f MB on disk\n", c["dir"].get<std::string>().c_str(),
+                static_cast<long long>(c["hits"].get<int64_t>()), static_cast<long long>(c["misses"].get<int64_t>()),
+                double(c["bytes"].get<int64_t>()) / 1e6);
+  }
 }
 
 void setup(CLI::App& root) {
@@ -76,6 +85,12 @@ void setup(CLI::App& root) {
   cmd->add_option("--image-width", a->image_width, "resize camera views to this width (default: as recorded)");
   cmd->add_option("--image-height", a->image_height, "resize camera views to this height");
   cmd->add_option("--seed", a->seed, "training seed (overrides train.seed)");
+  cmd->add_option("--device", a->device, "auto (CUDA when available), cpu or cuda")
+      ->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  cmd->add_flag("--no-encoder-cache", a->no_cache, "recompute the frozen ViT and BEV encoders every step");
+  cmd->add_option("--cache-dir", a->cache_dir, "frozen-encoder cache directory (default RUN_DIR/cache; may be shared)");
+  cmd->add_option("--dump-gradients", a->dump_gradients,
+                  "write step N's averaged gradients to RUN_DIR/gradients-step-N.safetensors (checks)");
   cmd->add_flag("--quiet", a->quiet, "no progress bar");
   cmd->add_flag("--json", a->json, "print one JSON summary on stdout");
   cmd->callback([a] { run_train(*a); });

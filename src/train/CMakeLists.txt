@@ -11,6 +11,6 @@ sensvla_library(sensvla_train TORCH
     metrics_log.cpp
   DEPS sensvla_core)
 if(TARGET sensvla_data AND TARGET sensvla_policy AND TARGET sensvla_viz)
-  target_sources(sensvla_train PRIVATE batch_input.cpp trainer.cpp)
+  target_sources(sensvla_train PRIVATE batch_input.cpp encoder_cache.cpp trainer.cpp)
   target_link_libraries(sensvla_train PUBLIC sensvla_data sensvla_policy sensvla_text sensvla_viz)
 endif()

@@ -19,16 +19,20 @@
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/safetensors.h"
+#include "core/splitmix.h"
 #include "core/timer.h"
+#include "core/torch_compat.h"
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "policy/checkpoint.h"
+#include "policy/flow.h"
 #include "policy/model.h"
 #include "text/tokenizer.h"
 #include "train/adamw.h"
 #include "train/batch_input.h"
 #include "train/checkpoint_dir.h"
 #include "train/distributed.h"
+#include "train/encoder_cache.h"
 #include "train/ema.h"
 #include "train/lr_schedule.h"
 #include "train/metrics_log.h"
@@ -90,6 +94,18 @@ std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, c
   return a == b ? "" : path + ": checkpoint " + a.dump() + ", now " + b.dump();
 }
 
+// The random draws of one training sample (flow time, flow noise, BEV
+// token dropout) come from a generator seeded by (seed, epoch, the
+// sample's position in the epoch over all ranks), so a sample draws the
+// same values whatever the batch size, the gradient accumulation or the
+// number of ranks: 2 x 8 accumulated equals one batch of 16, and two
+// ranks of 8 equal one process of 16.
+at::Generator sample_generator(int64_t seed, int64_t epoch, uint64_t global_position) {
+  return at::detail::createCPUGenerator(
+      splitmix64(splitmix64(static_cast<uint64_t>(seed) ^ 0x747261696eull) ^
+                 splitmix64(static_cast<uint64_t>(epoch) * 0x100000001b3ull + global_position)));
+}
+
 std::string abs_path(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
 
 struct Validation {
@@ -114,6 +130,8 @@ class Trainer {
   void write_loss_png() const;
   void set_lora_frozen(bool frozen);
   std::unique_ptr<data::Loader> make_loader(data::Split split, data::LoaderPosition position) const;
+  // The batch as the model's input, with cached encoder outputs filled in.
+  policy::ModelInput prepare(const data::Batch& batch);
   bool rank0() const { return !dp_ || dp_->rank() == 0; }
 
   TrainOptions options_;
@@ -128,6 +146,9 @@ class Trainer {
   std::unique_ptr<DataParallel> dp_;
   std::unique_ptr<MetricsLog> metrics_;
   std::unique_ptr<data::Loader> loader_;
+  std::unique_ptr<EncoderCache> cache_;
+  torch::Device device_{torch::kCPU};
+  bool autocast_ = false;  // bf16 autocast around every forward pass
   std::vector<torch::Tensor> trainable_;
   LrSchedule schedule_;
   int64_t steps_per_epoch_ = 1, total_steps_ = 1, step_ = 0;
@@ -146,6 +167,12 @@ std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::Load
   lo.world_size = split == data::Split::Train && dp_ ? dp_->world_size() : 1;
   lo.drop_last = split == data::Split::Train;
   lo.with_lidar = kind_ == policy::ModelKind::SensVLA;
+  if (lo.with_lidar && cache_) {  // every map cached: the loader need not read the lidar
+    std::vector<std::string> ids;
+    for (const auto& ref : dataset_->samples(split))
+      ids.push_back(cache_sample_id(dataset_->sequences()[static_cast<size_t>(ref.sequence)].name, ref.t0));
+    lo.with_lidar = !cache_->has_all_bev(ids);
+  }
   lo.transforms.image_width = options_.image_width;
   lo.transforms.image_height = options_.image_height;
   if (split == data::Split::Train) {
@@ -158,8 +185,19 @@ std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::Load
 void Trainer::setup() {
   kind_ = policy::parse_model_kind(options_.model);
   if (options_.threads > 0) torch::set_num_threads(options_.threads);
+  if (options_.device == "cuda" || (options_.device == "auto" && torch::cuda::is_available())) {
+    if (!torch::cuda::is_available()) throw_bad_input("--device cuda: no CUDA device (or LibTorch without CUDA)");
+    device_ = torch::Device(torch::kCUDA, 0);
+  } else if (options_.device != "cpu" && options_.device != "auto") {
+    throw_bad_input("--device '" + options_.device + "': expected auto, cpu or cuda");
+  }
+  autocast_ = config_.train.bf16;
   DistEnv env = dist_env_from_environment();
-  if (env.enabled()) dp_ = std::make_unique<DataParallel>(env, torch::kCPU);
+  if (env.enabled()) {
+    // One GPU per local rank, as torchrun lays them out.
+    if (device_.is_cuda()) device_ = torch::Device(torch::kCUDA, env.rank % std::max<int64_t>(1, torch::cuda::device_count()));
+    dp_ = std::make_unique<DataParallel>(env, device_);
+  }
   const std::string vlm_dir = abs_path(options_.vlm_dir.empty() ? config_.vlm.checkpoint : options_.vlm_dir);
   if (vlm_dir.empty()) throw_bad_input("no VLM checkpoint: pass --vlm DIR or set vlm.checkpoint in the config");
   config_.vlm.checkpoint = vlm_dir;
@@ -181,9 +219,17 @@ void Trainer::setup() {
   stats_ = std::make_shared<NormStats>(dataset_->compute_stats());
 
   torch::manual_seed(static_cast<uint64_t>(config_.train.seed));
-  model_ = policy::build_policy_model(config_, kind_, torch::kCPU, vlm_dir, abs_path(options_.bev_encoder_dir));
+  model_ = policy::build_policy_model(config_, kind_, device_, vlm_dir, abs_path(options_.bev_encoder_dir));
   model_->train();
   if (model_->bev_encoder) model_->bev_encoder->eval();  // frozen: BatchNorm keeps its statistics
+  if (options_.cache_encoders) {
+    EncoderCacheOptions co;
+    co.root = options_.cache_dir.empty() ? options_.run_dir + "/cache" : options_.cache_dir;
+    co.image_width = options_.image_width;
+    co.image_height = options_.image_height;
+    co.autocast_bf16 = autocast_;
+    cache_ = std::make_unique<EncoderCache>(*model_, co);
+  }
   optimizer_ = std::make_unique<AdamW>(make_groups(*model_, config_.train));
   std::vector<std::string> names;
   for (const auto& g : optimizer_->groups()) {
@@ -204,6 +250,17 @@ void Trainer::setup() {
   schedule_ = {total_steps_, config_.train.warmup_fraction};
 }
 
+policy::ModelInput Trainer::prepare(const data::Batch& batch) {
+  policy::ModelInput in = model_input(batch, *tokenizer_, *model_);
+  if (cache_) {
+    std::vector<std::string> ids;
+    for (int64_t i = 0; i < batch.size(); ++i)
+      ids.push_back(cache_sample_id(batch.sequences[static_cast<size_t>(i)], batch.t0_ns[static_cast<size_t>(i)]));
+    cache_->apply(in, ids);
+  }
+  return in;
+}
+
 void Trainer::set_lora_frozen(bool frozen) {
   for (const auto& g : optimizer_->groups()) {
     if (g.name != "lora" || optimizer_->frozen("lora") == frozen) continue;
@@ -221,11 +278,29 @@ double Trainer::train_step(int64_t* samples) {
   for (int micro = 0; micro < accum; ++micro) {
     std::optional<data::Batch> batch = loader_->next();
     if (!batch) throw_internal("training loader ran out of batches inside an epoch");
-    policy::ModelInput in = model_input(*batch, *tokenizer_, *model_);
-    if (kind_ == policy::ModelKind::SensVLA && config_.bev.token_dropout > 0) {
-      in.bev_keep = torch::rand({batch->size(), config_.bev.tokens}) >= config_.bev.token_dropout;
+    torch::Tensor loss;
+    {
+      compat::AutocastGuard autocast(device_, autocast_);
+      policy::ModelInput in = prepare(*batch);
+      const bool bev_dropout = kind_ == policy::ModelKind::SensVLA && config_.bev.token_dropout > 0;
+      const int64_t world = dp_ ? dp_->world_size() : 1, rank = dp_ ? dp_->rank() : 0;
+      std::vector<torch::Tensor> t, x_t, u, keep;
+      auto actions = batch->actions.to(torch::kFloat32);
+      for (int64_t j = 0; j < batch->size(); ++j) {
+        const int64_t local = batch->index * config_.train.batch_size + j;  // the loader's position in this rank's shard
+        auto gen = sample_generator(config_.train.seed, batch->epoch, static_cast<uint64_t>(local * world + rank));
+        auto f = policy::make_flow_targets(actions.narrow(0, j, 1), config_.flow.beta_a, config_.flow.beta_b, gen);
+        t.push_back(f.t);
+        x_t.push_back(f.x_t);
+        u.push_back(f.u);
+        if (bev_dropout)
+          keep.push_back(at::rand({1, int64_t{config_.bev.tokens}}, gen, torch::TensorOptions().dtype(torch::kFloat32)) >=
+                         config_.bev.token_dropout);
+      }
+      if (bev_dropout) in.bev_keep = torch::cat(keep);
+      policy::FlowTargets targets{torch::cat(t), torch::cat(x_t), torch::cat(u)};
+      loss = model_->loss(in, targets).to(torch::kFloat32) / double(accum);
     }
-    torch::Tensor loss = model_->loss(in, batch->actions.to(model_->device())) / double(accum);
     loss.backward();
     loss_sum += loss.item<double>();
     *samples += batch->size();
@@ -248,13 +323,17 @@ Validation Trainer::evaluate() {
     int64_t batches = 0;
     for (std::optional<data::Batch> batch; (batch = loader->next());) {
       if (options_.val_batches > 0 && batches >= options_.val_batches) break;
-      policy::ModelInput in = model_input(*batch, *tokenizer_, *model_);
-      auto actions = batch->actions.to(model_->device());
+      compat::AutocastGuard autocast(device_, autocast_);
+      policy::ModelInput in = prepare(*batch);
+      auto actions = batch->actions.to(device_);
       // Fixed noise per validation batch: the figure moves only when the weights do.
+      // (drawn on the CPU, so the figure is the same on every device)
       auto gen = at::detail::createCPUGenerator(static_cast<uint64_t>(config_.flow.noise_seed) + uint64_t(batches));
-      v.flow_loss += model_->loss(in, actions, gen).item<double>() * double(batch->size());
-      auto noise = at::normal(0.0, 1.0, actions.sizes(), gen, actions.options());
-      auto err = (model_->sample(in, noise) - actions).pow(2).sum(at::IntArrayRef({0, 1}));  // [6]
+      auto cpu_actions = batch->actions.to(torch::kFloat32);
+      auto targets = policy::make_flow_targets(cpu_actions, config_.flow.beta_a, config_.flow.beta_b, gen);
+      v.flow_loss += model_->loss(in, targets).item<double>() * double(batch->size());
+      auto noise = at::normal(0.0, 1.0, cpu_actions.sizes(), gen, cpu_actions.options()).to(device_);
+      auto err = (model_->sample(in, noise).to(torch::kFloat32) - actions).pow(2).sum(at::IntArrayRef({0, 1}));  // [6]
       for (int d = 0; d < kActionDim; ++d) se[d] += err[d].item<double>();
       v.samples += batch->size();
       ++batches;
@@ -392,6 +471,13 @@ nlohmann::json Trainer::run() {
     Stopwatch step_clock;
     int64_t samples = 0;
     last_loss = train_step(&samples);
+    if (options_.dump_gradients_step == step_ + 1 && rank0()) {
+      std::vector<NamedTensor> grads;
+      for (const auto& g : optimizer_->groups())
+        for (size_t i = 0; i < g.params.size(); ++i)
+          if (g.params[i].grad().defined()) grads.push_back({g.names[i], g.params[i].grad().to(torch::kCPU)});
+      save_safetensors(options_.run_dir + "/gradients-step-" + std::to_string(step_ + 1) + ".safetensors", grads);
+    }
     const double grad_norm = torch::nn::utils::clip_grad_norm_(trainable_, options_.grad_clip);
     const double factor = schedule_.factor(step_);
     optimizer_->step(factor);
@@ -436,7 +522,15 @@ nlohmann::json Trainer::run() {
           {"best_val_agg_z", std::isfinite(best_val_) ? nlohmann::json(best_val_) : nlohmann::json()},
           {"run_dir", options_.run_dir},
           {"seconds", clock.seconds()},
-          {"samples_per_s", double(total_samples) / std::max(clock.seconds(), 1e-9)}};
+          {"samples_per_s", double(total_samples) / std::max(clock.seconds(), 1e-9)},
+          {"device", device_.str()},
+          {"autocast", autocast_ ? "bf16" : "off"},
+          {"encoder_cache", cache_ ? nlohmann::json{{"dir", options_.cache_dir.empty() ? options_.run_dir + "/cache"
+                                                                                      : options_.cache_dir},
+                                                    {"hits", cache_->hits()},
+                                                    {"misses", cache_->misses()},
+                                                    {"bytes", cache_->bytes_on_disk()}}
+                                   : nlohmann::json()}};
 }
 
 }  // namespace

@@ -39,11 +39,17 @@ struct TrainOptions {
   int workers = 2;                // loader threads
   int image_width = 0, image_height = 0;  // resize camera views in the loader (0: as recorded)
   double grad_clip = 1.0;
+  std::string device = "auto";    // auto (CUDA when available) | cpu | cuda
+  bool cache_encoders = true;     // frozen ViT + BEV outputs computed once per sample (encoder_cache.h)
+  std::string cache_dir;          // "" = RUN_DIR/cache
+  int64_t dump_gradients_step = 0;  // > 0: rank 0 writes that step's averaged gradients (before
+                                    // clipping) to RUN_DIR/gradients-step-N.safetensors (checks, debugging)
   bool quiet = false;             // no progress bar
 };
 
 // Runs (or resumes) training; returns a summary
-// {"steps", "epochs", "final_loss", "best_val_agg_z", "run_dir", "seconds", "samples_per_s"}.
+// {"steps", "epochs", "final_loss", "best_val_agg_z", "run_dir", "seconds", "samples_per_s", "device",
+//  "autocast", "encoder_cache": {"dir", "hits", "misses", "bytes"} or null}.
 nlohmann::json train(const TrainOptions& options);
 
 }  // namespace sensvla::train

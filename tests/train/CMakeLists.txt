@@ -13,3 +13,10 @@ if(TARGET sensvla_data_fixtures AND TARGET sensvla_policy)
     DEPS sensvla_train sensvla_data_fixtures LABELS unit TIMEOUT 900)
   target_include_directories(test_trainer PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
 endif()
+# `sensvla train` as a process: SIGKILL + --resume, and scripts/train-ddp.sh with two ranks (~15 s).
+if(TARGET sensvla_data_fixtures AND TARGET sensvla_policy AND TARGET sensvla)
+  sensvla_test(test_train_cli TORCH SOURCES test_train_cli.cpp
+    DEPS sensvla_train sensvla_data_fixtures LABELS unit TIMEOUT 600)
+  target_include_directories(test_train_cli PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
+  add_dependencies(test_train_cli sensvla)
+endif()

@@ -169,5 +169,99 @@ TEST_F(TrainerTest, ResumeWithAnotherConfigNamesTheKey) {
   EXPECT_NE(error_of([&] { train(fresh); }).find("already holds a run"), std::string::npos);
 }
 
+// Named tensors of one safetensors file.
+std::map<std::string, torch::Tensor> tensors_of(const std::string& path) {
+  auto f = SafetensorsFile::open(path);
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& n : f->names()) out[n] = f->tensor(n).clone();
+  return out;
+}
+
+// max |a - b| over all tensors, relative to max |a|.
+double relative_difference(const std::map<std::string, torch::Tensor>& a, const std::map<std::string, torch::Tensor>& b) {
+  double diff = 0, scale = 0;
+  for (const auto& [name, t] : a) {
+    EXPECT_TRUE(b.count(name)) << name;
+    if (!b.count(name)) continue;
+    diff = std::max(diff, (t.to(torch::kFloat64) - b.at(name).to(torch::kFloat64)).abs().max().item<double>());
+    scale = std::max(scale, t.abs().max().item<double>());
+  }
+  return diff / std::max(scale, 1e-30);
+}
+
+TEST_F(TrainerTest, AccumulatingTwoBatchesOfFourEqualsOneBatchOfEight) {
+  // SPEC §6's accumulation, scaled down: 2 x 4 accumulated against one batch of 8.
+  auto big = options("accum-1x8");
+  big.config.train.batch_size = 8;
+  big.config.train.grad_accum = 1;
+  big.max_steps = 2;
+  big.dump_gradients_step = 2;
+  auto small = options("accum-2x4");
+  small.config.train.batch_size = 4;
+  small.config.train.grad_accum = 2;
+  small.max_steps = 2;
+  small.dump_gradients_step = 2;
+  train(big);
+  train(small);
+  auto g8 = tensors_of(big.run_dir + "/gradients-step-2.safetensors");
+  auto g4 = tensors_of(small.run_dir + "/gradients-step-2.safetensors");
+  ASSERT_EQ(g8.size(), g4.size());
+  ASSERT_FALSE(g8.empty());
+  EXPECT_LT(relative_difference(g8, g4), 1e-5);
+  // Not trivially equal: one batch of 4 alone has other gradients.
+  auto one = options("accum-1x4");
+  one.config.train.batch_size = 4;
+  one.max_steps = 2;
+  one.dump_gradients_step = 2;
+  train(one);
+  EXPECT_GT(relative_difference(g8, tensors_of(one.run_dir + "/gradients-step-2.safetensors")), 1e-3);
+}
+
+TEST_F(TrainerTest, EncoderCacheGivesTheSameRunAndIsReadBack) {
+  // sensvla: both frozen encoders (ViT and PointPillars) are cached.
+  auto cached = options("cache-on");
+  cached.model = "sensvla";
+  cached.bev_encoder_dir = policy::testing::write_tiny_bev(root_->path() + "/cache-bev", cached.config);
+  cached.max_steps = 9;  // into the second epoch, where every training sample is a hit
+  auto plain = cached;
+  plain.run_dir = root_->path() + "/cache-off";
+  plain.cache_encoders = false;
+  auto s_cached = train(cached);
+  auto s_plain = train(plain);
+  EXPECT_TRUE(s_plain["encoder_cache"].is_null());
+  const auto& c = s_cached["encoder_cache"];
+  // Misses, for each of the two encoders: the 28 training samples of epoch 1
+  // (7 batches of 4 out of 30), the 4 validation samples once, and at most
+  // the 2 samples epoch 1 left out; everything after is a hit.
+  EXPECT_GE(c["misses"].get<int64_t>(), 2 * (28 + 4)) << c.dump();
+  EXPECT_LE(c["misses"].get<int64_t>(), 2 * (30 + 4)) << c.dump();
+  EXPECT_GT(c["hits"].get<int64_t>(), 0);
+  EXPECT_GT(c["bytes"].get<int64_t>(), 0);
+  EXPECT_TRUE(fs::exists(cached.run_dir + "/cache/bev"));
+  EXPECT_TRUE(fs::exists(cached.run_dir + "/cache/vision"));
+  EXPECT_LT(relative_difference(weights(plain.run_dir + "/last"), weights(cached.run_dir + "/last")), 1e-4);
+  EXPECT_NEAR(s_cached["final_loss"].get<double>(), s_plain["final_loss"].get<double>(),
+              1e-4 * std::abs(s_plain["final_loss"].get<double>()));
+}
+
+TEST_F(TrainerTest, Bf16AutocastKeepsFloatMasterWeightsAndTracksFloatTraining) {
+  auto fp32 = options("fp32");
+  fp32.max_steps = 4;
+  auto bf16 = fp32;
+  bf16.run_dir = root_->path() + "/bf16";
+  bf16.config.train.bf16 = true;
+  auto a = train(fp32), b = train(bf16);
+  EXPECT_EQ(b["autocast"], "bf16");
+  auto w32 = weights(fp32.run_dir + "/last"), w16 = weights(bf16.run_dir + "/last");
+  for (const auto& [name, t] : w16) EXPECT_EQ(t.scalar_type(), torch::kFloat32) << name;
+  const double la = a["final_loss"].get<double>(), lb = b["final_loss"].get<double>();
+  EXPECT_TRUE(std::isfinite(lb));
+  EXPECT_NE(la, lb) << "autocast changed nothing";
+  EXPECT_NEAR(la, lb, 0.05 * la);
+  const double d = relative_difference(w32, w16);
+  EXPECT_GT(d, 0.0);
+  EXPECT_LT(d, 0.05);
+}
+
 }  // namespace
 }  // namespace sensvla::train
