@@ -26,9 +26,9 @@ namespace {
 struct PretrainArgs {
   std::string config, data, out, split;
   std::vector<std::string> overrides;
-  std::string steps, batch, lr, seed, val_every, val_samples, workers, threads;
+  std::string steps, batch, lr, seed, val_every, val_samples, workers, threads, checkpoint_every;
   lidar::PretrainBevOptions options;
-  bool json = false, quiet = false, no_balance = false;
+  bool json = false, quiet = false, no_balance = false, resume = false;
 };
 
 int64_t parse_int(const std::string& text, const char* flag, int64_t fallback) {
@@ -91,6 +91,8 @@ void run_pretrain(PretrainArgs& a) {
   o.val_samples = parse_int(a.val_samples, "--val-samples", o.val_samples);
   o.workers = static_cast<int>(parse_int(a.workers, "--workers", o.workers));
   o.threads = static_cast<int>(parse_int(a.threads, "--threads", o.threads));
+  o.checkpoint_every = parse_int(a.checkpoint_every, "--checkpoint-every", o.checkpoint_every);
+  o.resume = a.resume;
   o.config = a.config.empty() ? parse_config("", "defaults", a.overrides) : load_config(a.config, a.overrides);
   o.data_dir = a.data;
   o.out_dir = a.out;
@@ -131,6 +133,10 @@ void setup(CLI::App& root) {
   cmd->add_option("--threads", a->threads, "torch intra-op threads (default: LibTorch's)");
   cmd->add_flag("--no-balance", a->no_balance,
                 "draw training samples in shuffled epochs instead of evenly over the task groups");
+  cmd->add_option("--checkpoint-every", a->checkpoint_every,
+                  "write the training state to OUT.checkpoint/ every N steps (default " + text(defaults.checkpoint_every) +
+                      "; 0: never)");
+  cmd->add_flag("--resume", a->resume, "continue from OUT.checkpoint/ (same options) exactly where it stopped");
   cmd->add_flag("--quiet", a->quiet, "no progress bar");
   cmd->add_flag("--json", a->json, "print one JSON summary on stdout (the content of metrics.json)");
   cmd->callback([a] { run_pretrain(*a); });

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/torch_compat.h"
 
 namespace sensvla::lidar {
 namespace {
@@ -143,6 +144,61 @@ BevPretrainer::BevPretrainer(const LidarConfig& config, int64_t classes, double 
   std::vector<torch::Tensor> params = encoder->parameters();
   for (const auto& p : head->parameters()) params.push_back(p);
   optimizer_ = std::make_unique<torch::optim::AdamW>(params, torch::optim::AdamWOptions(lr).weight_decay(1e-4));
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> BevPretrainer::state() const {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  auto module = [&](const std::string& prefix, const torch::nn::Module& m) {
+    for (const auto& p : m.named_parameters(true)) out.emplace_back(prefix + p.key(), p.value().detach().clone());
+    for (const auto& b : m.named_buffers(true)) out.emplace_back(prefix + b.key(), b.value().detach().clone());
+  };
+  module("encoder.", *encoder);
+  module("head.", *head);
+  const auto& states = optimizer_->state();
+  int64_t i = 0;
+  for (const auto& group : optimizer_->param_groups()) {
+    for (const auto& p : group.params()) {
+      auto it = states.find(compat::optimizer_state_key(states, p));
+      const std::string key = "adamw." + std::to_string(i++) + ".";
+      if (it == states.end()) continue;  // not stepped yet
+      const auto& st = static_cast<const torch::optim::AdamWParamState&>(*it->second);
+      out.emplace_back(key + "exp_avg", st.exp_avg().clone());
+      out.emplace_back(key + "exp_avg_sq", st.exp_avg_sq().clone());
+      out.emplace_back(key + "step", torch::tensor(st.step(), torch::kInt64));
+    }
+  }
+  return out;
+}
+
+void BevPretrainer::load_state(const std::map<std::string, torch::Tensor>& tensors, const std::string& file) {
+  auto get = [&](const std::string& name, const torch::Tensor& like) {
+    auto it = tensors.find(name);
+    if (it == tensors.end()) throw_bad_input(file + ": missing tensor '" + name + "'");
+    if (it->second.sizes() != like.sizes())
+      throw_bad_input(file + ": tensor '" + name + "': expected " + c10::str(like.sizes()) + ", found " +
+                      c10::str(it->second.sizes()));
+    return it->second;
+  };
+  torch::NoGradGuard no_grad;
+  auto module = [&](const std::string& prefix, torch::nn::Module& m) {
+    for (auto& p : m.named_parameters(true)) p.value().copy_(get(prefix + p.key(), p.value()));
+    for (auto& b : m.named_buffers(true)) b.value().copy_(get(prefix + b.key(), b.value()));
+  };
+  module("encoder.", *encoder);
+  module("head.", *head);
+  auto& states = optimizer_->state();
+  int64_t i = 0;
+  for (auto& group : optimizer_->param_groups()) {
+    for (auto& p : group.params()) {
+      const std::string key = "adamw." + std::to_string(i++) + ".";
+      if (!tensors.count(key + "step")) continue;
+      auto st = std::make_unique<torch::optim::AdamWParamState>();
+      st->step(tensors.at(key + "step").item<int64_t>());
+      st->exp_avg(get(key + "exp_avg", p).clone());
+      st->exp_avg_sq(get(key + "exp_avg_sq", p).clone());
+      states[compat::optimizer_state_key(states, p)] = std::move(st);
+    }
+  }
 }
 
 BevLoss BevPretrainer::step(const torch::Tensor& points, const torch::Tensor& batch_index, int64_t batch_size,

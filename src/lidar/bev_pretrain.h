@@ -26,6 +26,9 @@
 #include <torch/optim/adamw.h>
 
 #include <functional>
+#include <map>
+#include <string>
+#include <utility>
 #include <memory>
 #include <vector>
 
@@ -125,6 +128,13 @@ class BevPretrainer {
   // statistics, not the training batches', are what the policy sees.
   using CloudSource = std::function<bool(torch::Tensor& points, torch::Tensor& batch_index, int64_t& batch_size)>;
   void recalibrate_batchnorm(const CloudSource& next);
+
+  // Everything a resumed run needs, by name: "encoder.*" and "head.*"
+  // (parameters and BatchNorm buffers) and, per optimised parameter i in
+  // order, "adamw.<i>.exp_avg", "adamw.<i>.exp_avg_sq", "adamw.<i>.step".
+  std::vector<std::pair<std::string, torch::Tensor>> state() const;
+  // Restores state(); a missing tensor or another shape is a BadInput naming `file` and the key.
+  void load_state(const std::map<std::string, torch::Tensor>& tensors, const std::string& file);
 
   PointPillarsEncoder encoder{nullptr};
   BevHead head{nullptr};

@@ -12,6 +12,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/progress.h"
 #include "core/safetensors.h"
 #include "core/timer.h"
@@ -35,6 +36,8 @@ void check_options(const PretrainBevOptions& o) {
   positive(o.workers, "--workers");
   if (!(o.lr > 0) || !std::isfinite(o.lr)) throw_bad_input("--lr: expected a positive learning rate, got " + std::to_string(o.lr));
   if (o.val_every < 0) throw_bad_input("--val-every: expected 0 (off) or a positive count, got " + std::to_string(o.val_every));
+  if (o.checkpoint_every < 0)
+    throw_bad_input("--checkpoint-every: expected 0 (never) or a positive count, got " + std::to_string(o.checkpoint_every));
   if (o.threads < 0) throw_bad_input("--threads: expected 0 (default) or a positive count, got " + std::to_string(o.threads));
   if (o.data_dir.empty()) throw_bad_input("--data: expected a dataset directory");
   if (o.out_dir.empty()) throw_bad_input("--out: expected an output directory");
@@ -195,6 +198,78 @@ void write_outputs(BevPretrainer& trainer, const Config& config, const nlohmann:
   }
 }
 
+// OUT.checkpoint beside OUT: state.safetensors (BevPretrainer::state) and
+// state.json {"step", "run", "losses", "val_curve"}, replaced as a whole.
+fs::path checkpoint_dir(const std::string& out) {
+  const fs::path target = fs::absolute(out).lexically_normal();
+  return target.parent_path() / (target.filename().string() + ".checkpoint");
+}
+
+// What must match for a checkpoint to be continued.
+nlohmann::json run_identity(const PretrainBevOptions& o, size_t train_samples) {
+  return {{"steps", o.steps},
+          {"batch", o.batch},
+          {"lr", o.lr},
+          {"seed", o.seed},
+          {"balance_task_groups", o.balance_task_groups},
+          {"head_hidden", o.head_hidden},
+          {"max_label_age_s", o.max_label_age_s},
+          {"lidar", nlohmann::json::parse(config_to_json(o.config))["lidar"]},
+          {"train_samples", train_samples}};
+}
+
+void save_checkpoint(const BevPretrainer& trainer, const fs::path& dir, int64_t step, const nlohmann::json& run,
+                     const std::vector<LossRecord>& losses, const nlohmann::json& val_curve) {
+  const fs::path staging = dir.string() + ".staging", old = dir.string() + ".old";
+  fs::remove_all(staging);
+  if (fs::exists(dir / "state.json")) fs::remove_all(old);  // left by a run killed after its last rename
+  fs::create_directories(staging);
+  std::vector<NamedTensor> tensors;
+  for (auto& [k, v] : trainer.state()) tensors.push_back({k, v.contiguous()});
+  save_safetensors((staging / "state.safetensors").string(), tensors, {{"step", std::to_string(step)}});
+  nlohmann::json l = nlohmann::json::array();
+  for (const auto& r : losses) l.push_back({r.total, r.occupancy, r.cls, r.height});
+  nlohmann::json doc = {{"step", step}, {"run", run}, {"losses", l}, {"val_curve", val_curve}};
+  write_file_atomic((staging / "state.json").string(), doc.dump() + "\n");
+  if (fs::exists(dir)) fs::rename(dir, old);
+  fs::rename(staging, dir);
+  fs::remove_all(old);
+}
+
+// -> the step to continue from; fills losses and val_curve.
+int64_t load_checkpoint(BevPretrainer& trainer, const fs::path& dir, const nlohmann::json& run,
+                        std::vector<LossRecord>* losses, nlohmann::json* val_curve) {
+  // A run killed between the two renames of save_checkpoint leaves only .old.
+  if (!fs::exists(dir / "state.json") && fs::exists(dir.string() + ".old")) {
+    fs::remove_all(dir);
+    fs::rename(dir.string() + ".old", dir);
+  }
+  const std::string json_path = (dir / "state.json").string();
+  if (!fs::exists(json_path)) throw_bad_input(dir.string() + ": no pretrain-bev checkpoint to resume from");
+  auto doc = nlohmann::json::parse(read_file(json_path), nullptr, false);
+  if (doc.is_discarded() || !doc.contains("step") || !doc.contains("run"))
+    throw_bad_input(json_path + ": not a pretrain-bev checkpoint (expected keys step, run, losses, val_curve)");
+  for (const auto& [k, v] : run.items()) {
+    if (!doc["run"].contains(k) || doc["run"][k] != v)
+      throw_bad_input(json_path + ": the checkpoint's " + k + " is " + (doc["run"].contains(k) ? doc["run"][k].dump() : "absent") +
+                      ", this run's " + v.dump() + " (resume with the same options, or start without --resume)");
+  }
+  const std::string st_path = (dir / "state.safetensors").string();
+  auto file = SafetensorsFile::open(st_path);
+  std::map<std::string, torch::Tensor> tensors;
+  for (const auto& n : file->names()) tensors[n] = file->tensor(n).clone();
+  const int64_t step = doc["step"].get<int64_t>();
+  auto meta = file->metadata();
+  if (meta.count("step") == 0 || meta.at("step") != std::to_string(step))
+    throw_bad_input(st_path + ": holds step " + (meta.count("step") ? meta.at("step") : "?") + ", state.json step " +
+                    std::to_string(step));
+  trainer.load_state(tensors, st_path);
+  losses->clear();
+  for (const auto& r : doc["losses"]) losses->push_back({r[0].get<double>(), r[1].get<double>(), r[2].get<double>(), r[3].get<double>()});
+  *val_curve = doc["val_curve"];
+  return step;
+}
+
 }  // namespace
 
 nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
@@ -223,9 +298,21 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
 
   torch::manual_seed(o.seed);
   BevPretrainer trainer(o.config.lidar, data::kBevLabelClasses, o.lr, o.head_hidden);
-  BevBatchStream stream(data, training_plan(data, o.seed, o.steps, o.batch, o.balance_task_groups), o.workers);
   std::vector<LossRecord> losses;
   nlohmann::json val_curve = nlohmann::json::array();
+  const fs::path ckpt = checkpoint_dir(o.out_dir);
+  const nlohmann::json identity = run_identity(o, train.size());
+  int64_t first_step = 0;
+  if (o.resume) {
+    first_step = load_checkpoint(trainer, ckpt, identity, &losses, &val_curve);
+    SENSVLA_LOG(Info) << "pretrain-bev: resuming " << ckpt.string() << " at step " << first_step;
+  } else if (fs::exists(ckpt)) {
+    SENSVLA_LOG(Info) << "pretrain-bev: starting afresh, removing " << ckpt.string() << " (pass --resume to continue it)";
+    fs::remove_all(ckpt);
+  }
+  auto plan = training_plan(data, o.seed, o.steps, o.batch, o.balance_task_groups);
+  plan.erase(plan.begin(), plan.begin() + std::min<int64_t>(first_step, static_cast<int64_t>(plan.size())));
+  BevBatchStream stream(data, std::move(plan), o.workers);
   ProgressOptions po;
   po.unit = "step";
   po.quiet = o.quiet;
@@ -233,10 +320,12 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
   double val_seconds = 0, wait_seconds = 0;
   {
     Progress progress("pretrain-bev", o.steps, po);
-    for (int64_t step = 0; step < o.steps; ++step) {
+    progress.set(first_step);
+    for (int64_t step = first_step; step < o.steps; ++step) {
       Stopwatch wait;
       auto batch = stream.next();
       wait_seconds += wait.seconds();
+      torch::manual_seed(o.seed * 1000003ull + static_cast<uint64_t>(step));  // any draw of a step repeats on resume
       if (step == 0 && batch->labels.valid.any().item<bool>()) {
         auto& l = batch->labels;
         trainer.init_height_bias(l.height.masked_select(l.valid).mean().item<double>());
@@ -254,6 +343,8 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
         val_curve.push_back({{"step", step + 1}, {"occupancy_iou", m["occupancy_iou"]}, {"mean_iou", m["mean_iou"]}});
         val_seconds += w.seconds();
       }
+      if (o.checkpoint_every > 0 && (step + 1) % o.checkpoint_every == 0 && step + 1 < o.steps)
+        save_checkpoint(trainer, ckpt, step + 1, identity, losses, val_curve);
     }
     progress.finish();
   }
@@ -294,7 +385,8 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
       {"loss", loss_json(losses)},
       {"val", metrics_json(evaluation.all)},
       {"val_curve", val_curve},
-      {"samples_per_s", static_cast<double>(o.steps * o.batch) / std::max(1e-9, train_seconds)},
+      {"samples_per_s", static_cast<double>((o.steps - first_step) * o.batch) / std::max(1e-9, train_seconds)},
+      {"resumed_at_step", first_step},
       {"threads", at::get_num_threads()},
       {"workers", o.workers},
       {"out", o.out_dir},
@@ -310,6 +402,8 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
   for (const auto& [g, m] : evaluation.by_group) groups[g] = metrics_json(m);
   summary["val"]["by_task_group"] = groups;
   write_outputs(trainer, o.config, summary, o.out_dir);
+  std::error_code ec;
+  fs::remove_all(ckpt, ec);
   return summary;
 }
 

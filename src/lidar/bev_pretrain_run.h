@@ -9,7 +9,8 @@
 //   -> OUT/encoder.safetensors + OUT/config.json (lidar/encoder_io.h: what
 //      load_encoder and policy::build_policy_model's bev_dir read),
 //      OUT/bev_head.safetensors, OUT/metrics.json,
-//      all written into a staging directory renamed to OUT at the end.
+//      all written into a staging directory renamed to OUT at the end;
+//      during training OUT.checkpoint/ holds the state --resume continues from.
 //
 // Every check on the input (flags, config, data, ground truth, the --out
 // path) runs before training, so bad input fails in seconds and leaves
@@ -49,6 +50,11 @@ struct PretrainBevOptions {
   int workers = 2;               // batch-building threads
   int threads = 0;               // torch intra-op threads (0: LibTorch's default)
   bool quiet = false;            // no progress bar
+  // Every N steps the whole training state (weights, BatchNorm statistics,
+  // AdamW moments, step, losses) is written atomically to OUT.checkpoint/;
+  // `resume` continues from it exactly, and a finished run removes it.
+  int64_t checkpoint_every = 100;
+  bool resume = false;
 };
 
 // Runs everything and returns the summary that is also OUT/metrics.json:

@@ -4,6 +4,7 @@ sensvla_test(test_lidar_pillars TORCH SOURCES test_pillars.cpp DEPS sensvla_lida
 sensvla_test(test_lidar_encoder TORCH SOURCES test_encoder.cpp DEPS sensvla_lidar LABELS unit)
 sensvla_test(test_lidar_bev_tokens TORCH SOURCES test_bev_tokens.cpp DEPS sensvla_lidar LABELS unit)
 sensvla_test(test_lidar_bev_cache TORCH SOURCES test_bev_cache.cpp DEPS sensvla_lidar LABELS unit)
+sensvla_test(test_lidar_encoder_backward TORCH SOURCES test_encoder_backward.cpp DEPS sensvla_lidar LABELS unit)
 sensvla_test(test_lidar_gpu TORCH SOURCES test_gpu.cpp DEPS sensvla_lidar LABELS gpu)
 sensvla_test(test_lidar_bev_pretrain TORCH SOURCES test_bev_pretrain.cpp DEPS sensvla_lidar LABELS unit)
 if(TARGET sensvla)

@@ -6,7 +6,13 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
+#include <thread>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -76,6 +82,51 @@ TEST_F(PretrainBevCli, WritesALoadableEncoderAndMetrics) {
   EXPECT_NE(r.out.find("after 2 steps of 2"), std::string::npos) << r.out;
   EXPECT_EQ(nlohmann::json::parse(sensvla::testing::read_bytes(out + "/metrics.json"))["steps"], 2);
   EXPECT_NE(load_encoder(out).weights_hash, loaded.weights_hash);
+}
+
+TEST_F(PretrainBevCli, KilledRunResumedFromItsCheckpointEqualsAnUninterruptedRun) {
+  const std::string full = dir_->file("resume-full"), killed = dir_->file("resume-killed");
+  const std::string opts = "--steps 8 --batch 2 --val-samples 4 --checkpoint-every 2 --workers 1 --threads 1 --json";
+  auto r = run(command(full, opts));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto expected = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(fs::exists(full + ".checkpoint")) << "a finished run keeps no checkpoint";
+
+  // The same run, SIGKILLed once its step-4 checkpoint exists.
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + command(killed, opts) + " >/dev/null 2>&1").c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  auto step_of_checkpoint = [&]() -> int64_t {
+    const std::string state = killed + ".checkpoint/state.json";
+    if (!fs::exists(state)) return 0;
+    auto j = nlohmann::json::parse(sensvla::testing::read_bytes(state), nullptr, false);
+    return j.is_discarded() ? 0 : j["step"].get<int64_t>();
+  };
+  while (step_of_checkpoint() < 4 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  EXPECT_FALSE(fs::exists(killed)) << "a killed run leaves no output";
+
+  r = run(command(killed, opts + " --resume"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto resumed = nlohmann::json::parse(r.out);
+  EXPECT_GE(resumed["resumed_at_step"].get<int64_t>(), 4);
+  EXPECT_EQ(resumed["encoder_weights_hash"], expected["encoder_weights_hash"]);
+  EXPECT_EQ(resumed["loss"], expected["loss"]);
+  EXPECT_EQ(resumed["val"], expected["val"]);
+  EXPECT_FALSE(fs::exists(killed + ".checkpoint"));
+
+  // --resume without a checkpoint, or with other options, is refused.
+  r = run(command(dir_->file("resume-none"), opts + " --resume"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no pretrain-bev checkpoint to resume from"), std::string::npos) << r.err;
 }
 
 // One line on stderr, exit status 2, nothing at --out (--quiet: no index progress lines).
