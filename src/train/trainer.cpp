@@ -129,7 +129,8 @@ class Trainer {
   void save_checkpoint(const Validation* validation);
   void write_loss_png() const;
   void set_lora_frozen(bool frozen);
-  std::unique_ptr<data::Loader> make_loader(data::Split split, data::LoaderPosition position) const;
+  std::unique_ptr<data::Loader> make_loader(data::Split split, data::LoaderPosition position, int64_t stride = 1) const;
+  int64_t val_stride() const;
   // The batch as the model's input, with cached encoder outputs filled in.
   policy::ModelInput prepare(const data::Batch& batch);
   bool rank0() const { return !dp_ || dp_->rank() == 0; }
@@ -156,8 +157,15 @@ class Trainer {
   std::vector<double> loss_steps_, losses_, val_steps_, val_losses_;
 };
 
-std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::LoaderPosition position) const {
+int64_t Trainer::val_stride() const {
+  if (options_.val_batches <= 0) return 1;
+  const auto total = static_cast<int64_t>(dataset_->samples(data::Split::Val).size());
+  return std::max<int64_t>(1, total / (options_.val_batches * config_.train.batch_size));
+}
+
+std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::LoaderPosition position, int64_t stride) const {
   data::LoaderOptions lo;
+  lo.stride = stride;
   lo.split = split;
   lo.batch_size = config_.train.batch_size;
   lo.workers = options_.workers;
@@ -169,8 +177,9 @@ std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::Load
   lo.with_lidar = kind_ == policy::ModelKind::SensVLA;
   if (lo.with_lidar && cache_) {  // every map cached: the loader need not read the lidar
     std::vector<std::string> ids;
-    for (const auto& ref : dataset_->samples(split))
-      ids.push_back(cache_sample_id(dataset_->sequences()[static_cast<size_t>(ref.sequence)].name, ref.t0));
+    const auto& refs = dataset_->samples(split);
+    for (size_t i = 0; i < refs.size(); i += static_cast<size_t>(std::max<int64_t>(1, stride)))
+      ids.push_back(cache_sample_id(dataset_->sequences()[static_cast<size_t>(refs[i].sequence)].name, refs[i].t0));
     lo.with_lidar = !cache_->has_all_bev(ids);
   }
   lo.transforms.image_width = options_.image_width;
@@ -318,7 +327,9 @@ Validation Trainer::evaluate() {
   model_->eval();
   {
     torch::NoGradGuard no_grad;
-    auto loader = make_loader(data::Split::Val, {});
+    // A limited validation (--val-batches) takes every k-th sample, so it
+    // spreads over the whole split instead of its first sequence's start.
+    auto loader = make_loader(data::Split::Val, {}, val_stride());
     std::array<double, kActionDim> se{};
     int64_t batches = 0;
     for (std::optional<data::Batch> batch; (batch = loader->next());) {
