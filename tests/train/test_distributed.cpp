@@ -3,14 +3,13 @@
 // get; and the environment parser's errors.
 #include <gtest/gtest.h>
 
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <thread>
 
 #include "core/error.h"
+#include "loopback_port.h"
 #include "test_util.h"
 #include "train/distributed.h"
 
@@ -19,18 +18,7 @@ namespace {
 
 using sensvla::testing::run;
 
-// A port the kernel just handed out, so parallel test runs do not collide.
-int free_port() {
-  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
+using testing::free_port;
 
 TEST(DataParallel, TwoGlooRanksAgree) {
   const std::string worker = std::string(SENSVLA_BINARY_DIR) + "/tests/train/train_dist_worker";

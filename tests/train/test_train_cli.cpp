@@ -5,9 +5,7 @@
 // step, weights after several).
 #include <gtest/gtest.h>
 
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,32 +17,25 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
-#include "core/safetensors.h"
-#include "data_test_util.h"
-#include "policy_test_util.h"
+#include "loopback_port.h"
 #include "test_util.h"
+#include "train_test_util.h"
 
 namespace sensvla {
 namespace {
 
 namespace fs = std::filesystem;
 using sensvla::testing::run;
+using train::testing::free_port;
+using train::testing::relative_difference;
+using train::testing::tensors_of;
 
 class TrainCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     root_ = new sensvla::testing::TempDir();
     data_ = root_->path() + "/data";
-    fs::create_directories(data_);
-    for (int i = 0; i < 3; ++i) {
-      sensvla::testing::Fixture f;
-      f.duration_s = 4.6;  // 15 kept ticks each
-      f.speed = 1.0 + i;
-      f.scenario = i == 1 ? "driving" : "loading";
-      sensvla::testing::write_fixture(data_ + "/seq_" + std::to_string(i) + ".mcap", f);
-    }
-    sensvla::testing::write_bytes(root_->path() + "/split.json", R"({"train": ["seq_0", "seq_1"], "val": ["seq_2"]})");
-    vlm_ = policy::testing::write_tiny_vlm(root_->path());
+    vlm_ = train::testing::write_train_fixtures(root_->path());
   }
   static void TearDownTestSuite() { delete root_; }
 
@@ -67,12 +58,6 @@ class TrainCliTest : public ::testing::Test {
     return out;
   }
 
-  static std::map<std::string, torch::Tensor> tensors_of(const std::string& path) {
-    auto f = SafetensorsFile::open(path);
-    std::map<std::string, torch::Tensor> out;
-    for (const auto& n : f->names()) out[n] = f->tensor(n).clone();
-    return out;
-  }
   // Every logged figure of metrics.jsonl, in order (training and, unless
   // `training_only`, validation lines).
   static std::vector<double> logged(const std::string& run_dir, bool training_only = false) {
@@ -86,18 +71,6 @@ class TrainCliTest : public ::testing::Test {
     }
     return out;
   }
-  static double relative_difference(const std::map<std::string, torch::Tensor>& a,
-                                    const std::map<std::string, torch::Tensor>& b) {
-    double diff = 0, scale = 0;
-    for (const auto& [name, t] : a) {
-      EXPECT_TRUE(b.count(name)) << name;
-      if (!b.count(name)) continue;
-      diff = std::max(diff, (t.to(torch::kFloat64) - b.at(name).to(torch::kFloat64)).abs().max().item<double>());
-      scale = std::max(scale, t.abs().max().item<double>());
-    }
-    return diff / std::max(scale, 1e-30);
-  }
-
   static sensvla::testing::TempDir* root_;
   static std::string data_, vlm_;
 };
@@ -155,19 +128,6 @@ TEST_F(TrainCliTest, RunKilledMidEpochAndResumedEqualsUninterruptedRun) {
   EXPECT_EQ(logged(full), logged(killed));
   auto oa = tensors_of(full + "/last/optimizer.safetensors"), ob = tensors_of(killed + "/last/optimizer.safetensors");
   for (const auto& [name, t] : oa) EXPECT_TRUE(torch::equal(t, ob.at(name))) << name;
-}
-
-// A port the kernel just handed out, so parallel test runs do not collide.
-int free_port() {
-  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
 }
 
 TEST_F(TrainCliTest, TwoGlooRanksEqualOneProcessOnTheSameGlobalBatch) {

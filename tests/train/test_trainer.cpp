@@ -16,6 +16,7 @@
 #include "policy/policy.h"
 #include "policy_test_util.h"
 #include "test_util.h"
+#include "train_test_util.h"
 #include "train/trainer.h"
 
 namespace sensvla::train {
@@ -29,17 +30,7 @@ class TrainerTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = new sensvla::testing::TempDir();
     data_ = root_->path() + "/data";
-    fs::create_directories(data_);
-    for (int i = 0; i < 3; ++i) {
-      sensvla::testing::Fixture f;
-      f.duration_s = 4.6;  // 15 kept ticks each
-      f.speed = 1.0 + i;
-      f.scenario = i == 1 ? "driving" : "loading";
-      sensvla::testing::write_fixture(data_ + "/seq_" + std::to_string(i) + ".mcap", f);
-    }
-    sensvla::testing::write_bytes(root_->path() + "/split.json",
-                                  R"({"train": ["seq_0", "seq_1"], "val": ["seq_2"]})");
-    vlm_ = policy::testing::write_tiny_vlm(root_->path());
+    vlm_ = testing::write_train_fixtures(root_->path());
   }
   static void TearDownTestSuite() { delete root_; }
 
@@ -169,25 +160,8 @@ TEST_F(TrainerTest, ResumeWithAnotherConfigNamesTheKey) {
   EXPECT_NE(error_of([&] { train(fresh); }).find("already holds a run"), std::string::npos);
 }
 
-// Named tensors of one safetensors file.
-std::map<std::string, torch::Tensor> tensors_of(const std::string& path) {
-  auto f = SafetensorsFile::open(path);
-  std::map<std::string, torch::Tensor> out;
-  for (const auto& n : f->names()) out[n] = f->tensor(n).clone();
-  return out;
-}
-
-// max |a - b| over all tensors, relative to max |a|.
-double relative_difference(const std::map<std::string, torch::Tensor>& a, const std::map<std::string, torch::Tensor>& b) {
-  double diff = 0, scale = 0;
-  for (const auto& [name, t] : a) {
-    EXPECT_TRUE(b.count(name)) << name;
-    if (!b.count(name)) continue;
-    diff = std::max(diff, (t.to(torch::kFloat64) - b.at(name).to(torch::kFloat64)).abs().max().item<double>());
-    scale = std::max(scale, t.abs().max().item<double>());
-  }
-  return diff / std::max(scale, 1e-30);
-}
+using testing::relative_difference;
+using testing::tensors_of;
 
 TEST_F(TrainerTest, AccumulatingTwoBatchesOfFourEqualsOneBatchOfEight) {
   // SPEC §6's accumulation, scaled down: 2 x 4 accumulated against one batch of 8.
