@@ -41,8 +41,8 @@ DemoScale demo_scale(const std::string& name) {
     s.val_per_group = 1;
     s.duration_s = 30;
     s.bev_steps = 300;
-    s.train_steps = 240;
-    s.val_every = 80;
+    s.train_steps = 480;  // ~1 epoch of the 6 training sequences; the encoder cache makes more cheap
+    s.val_every = 160;
     s.val_batches = 8;
     s.viz_every = 4;
     s.eval_stride = 5;
