@@ -57,8 +57,6 @@ class EncoderCache {
   int64_t misses() const { return misses_; }
   // Bytes of this run's entries (both encoders' key directories).
   int64_t bytes_on_disk() const;
-  std::string vision_key() const { return vision_key_; }
-  std::string bev_key() const { return bev_key_; }
 
  private:
   void apply_vision(policy::ModelInput& input, const std::vector<std::string>& ids);

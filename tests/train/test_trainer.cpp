@@ -58,10 +58,7 @@ class TrainerTest : public ::testing::Test {
   }
 
   static std::map<std::string, torch::Tensor> weights(const std::string& dir) {
-    auto f = SafetensorsFile::open(dir + "/weights.safetensors");
-    std::map<std::string, torch::Tensor> out;
-    for (const auto& n : f->names()) out[n] = f->tensor(n).clone();
-    return out;
+    return testing::tensors_of(dir + "/weights.safetensors");
   }
 
   static sensvla::testing::TempDir* root_;
