@@ -80,6 +80,38 @@ TEST(SimRaycast, HeightfieldMatchesBruteForceMarching) {
   }
 }
 
+// The pyramid walk against the plain every-cell DDA: same hit, same t, same
+// normal, on the terrain and on a pile before and after digging (which
+// updates part of the pyramid), for rays from every height and direction.
+TEST(SimRaycast, HeightfieldPyramidEqualsEveryCellWalk) {
+  Rng rng(17);
+  Scene scene = make_loading_scene(rng);
+  World& w = scene.world;
+  auto compare = [&](const Heightfield& h, const char* what) {
+    int hits = 0;
+    for (int k = 0; k < 20000; ++k) {
+      const Vec3 o{rng.uniform(h.x0() - 20, h.x1() + 20), rng.uniform(h.y0() - 20, h.y1() + 20),
+                   rng.uniform(-1.0, h.max_height() + 4)};
+      Vec3 d = random_dir(rng, -0.95, 0.3);
+      if (k % 50 == 0) d = k % 100 ? Vec3{0, 0, -1} : normalized({1, 0, -0.1});  // axis-aligned cases
+      double ta = 0, tb = 0;
+      Vec3 na, nb;
+      const bool ha = h.raycast(o, d, 0, 400, &ta, &na), hb = h.raycast_reference(o, d, 0, 400, &tb, &nb);
+      ASSERT_EQ(ha, hb) << what << " ray " << k;
+      if (!ha) continue;
+      ++hits;
+      ASSERT_NEAR(ta, tb, 1e-9) << what << " ray " << k;
+      ASSERT_NEAR(dot(na, nb), 1.0, 1e-12) << what << " ray " << k;
+    }
+    EXPECT_GT(hits, 2000) << what;
+  };
+  compare(w.terrain, "terrain");
+  compare(w.pile, "pile");
+  const double cut = w.dig(scene.site.pile_x - 5, scene.site.pile_y, 0, 1.5, 1.4, w.ground_height(scene.site.pile_x, 0) + 0.5, 4.0);
+  EXPECT_GT(cut, 0.5);
+  compare(w.pile, "dug pile");
+}
+
 TEST(SimRaycast, PrimitivesInClosedForm) {
   Hit h;
   // Sphere of radius 2 at (10, 0, 0), ray along +x from the origin: t = 8.
