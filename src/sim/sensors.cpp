@@ -36,6 +36,13 @@ Rgb albedo(Material m, bool underground) {
   }
 }
 
+// floor() as an integer without the libm call (no SSE4.1 rounding in the
+// baseline x86-64 ISA); exact for |x| < 2^63.
+inline int64_t ifloor(double x) {
+  const auto i = static_cast<int64_t>(x);
+  return i - (x < static_cast<double>(i));
+}
+
 // Linear [0, 1] -> sRGB-ish 8-bit through a table (no pow per pixel).
 const std::vector<uint8_t>& gamma_table() {
   static const std::vector<uint8_t> table = [] {
@@ -57,8 +64,7 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const Vec3& d, const std:
   Rgb a = albedo(h.material, w.underground);
   // 25 cm value-noise texture on two axes chosen by the normal.
   const bool vertical = std::abs(h.normal.z) < 0.7;
-  const double tex = 0.8 + 0.4 * hash01(static_cast<int64_t>(std::floor((vertical ? p.z : p.x) * 4)),
-                                        static_cast<int64_t>(std::floor((vertical ? p.x + p.y : p.y) * 4)),
+  const double tex = 0.8 + 0.4 * hash01(ifloor((vertical ? p.z : p.x) * 4), ifloor((vertical ? p.x + p.y : p.y) * 4),
                                         static_cast<uint64_t>(h.material));
   double light;
   if (!w.underground) {
@@ -67,9 +73,13 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const Vec3& d, const std:
     light = 0.01;
     for (const Spot& s : lights) {
       const Vec3 l = s.position - p;
-      const double r2 = dot(l, l), r = std::sqrt(r2);
+      const double r2 = dot(l, l), along = -dot(l, s.direction);  // along = axis * r
+      // Outside the cone (axis <= cos_half) without the square root, for the
+      // many points a spot does not reach.
+      if (s.cos_half >= 0 && (along <= 0 || along * along <= s.cos_half * s.cos_half * r2)) continue;
+      const double r = std::sqrt(r2);
       const Vec3 ln = (1.0 / r) * l;
-      const double axis = -dot(ln, s.direction);
+      const double axis = along / r;
       if (axis <= s.cos_half) continue;
       const double cone = std::min(1.0, (axis - s.cos_half) / (1 - s.cos_half) * 3);
       light += s.power * cone * std::max(0.0, dot(h.normal, ln)) / (r2 + 1.0);
