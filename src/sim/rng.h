@@ -64,44 +64,68 @@ class Rng {
     return r * std::cos(a);
   }
   double normal(double mean, double sigma) { return mean + sigma * normal(); }
-  // Sensor noise in the hot loops: a standard normal from a fixed table of
-  // 65536 quantiles (exact to the table's resolution, tails cut at ~4.3
-  // sigma), 4 draws per 64-bit output.
+  // Sensor noise in the hot loops: a standard normal by Marsaglia and
+  // Tsang's ziggurat (128 layers, full tails, about 2.5 KB of tables that
+  // stay in L1). The layer index and the 32-bit abscissa come from separate
+  // bits of one draw (Doornik's fix for their correlation); 98.8 % of draws
+  // end at the first comparison.
   double fast_normal() {
-    if (fast_left_ == 0) fast_bits_ = next(), fast_left_ = 4;
-    const uint16_t i = static_cast<uint16_t>(fast_bits_);
-    fast_bits_ >>= 16, --fast_left_;
-    return table_[i];
+    const Ziggurat& z = ziggurat();
+    for (;;) {
+      const uint64_t bits = next();
+      const int32_t hz = static_cast<int32_t>(bits >> 32);
+      const int iz = static_cast<int>(bits & 127);
+      const double x = hz * z.w[iz];
+      if (static_cast<uint32_t>(hz < 0 ? -static_cast<int64_t>(hz) : hz) < z.k[iz]) return x;
+      if (iz == 0) {  // the tail beyond r, by Marsaglia's exponential method
+        double tx, ty;
+        do {
+          tx = -std::log(1.0 - uniform()) / Ziggurat::kR;
+          ty = -std::log(1.0 - uniform());
+        } while (ty + ty < tx * tx);
+        return hz > 0 ? Ziggurat::kR + tx : -Ziggurat::kR - tx;
+      }
+      if (z.f[iz] + uniform() * (z.f[iz - 1] - z.f[iz]) < std::exp(-0.5 * x * x)) return x;
+    }
   }
 
  private:
+  struct Ziggurat {
+    static constexpr double kR = 3.442619855899;       // start of the tail
+    static constexpr double kV = 9.91256303526217e-3;  // area of each layer
+    uint32_t k[128];
+    double w[128], f[128];
+  };
+  static const Ziggurat& ziggurat();
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static const float* normal_table();
-  const float* table_ = normal_table();
   uint64_t s_[4];
-  uint64_t fast_bits_ = 0;
-  int fast_left_ = 0;
   double spare_ = 0;
   bool has_spare_ = false;
 };
 
-// Quantiles of N(0, 1) at (i + 0.5) / 65536 by bisection on erfc: no
-// random state, identical on every platform with IEEE doubles.
-inline const float* Rng::normal_table() {
-  static const std::vector<float> table = [] {
-    std::vector<float> t(65536);
-    for (size_t i = 0; i < t.size(); ++i) {
-      const double p = (i + 0.5) / t.size();
-      double lo = -10, hi = 10;
-      for (int k = 0; k < 60; ++k) {
-        const double mid = 0.5 * (lo + hi);
-        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
-      }
-      t[i] = static_cast<float>(0.5 * (lo + hi));
+// Ziggurat tables (Marsaglia & Tsang 2000, "The Ziggurat Method for
+// Generating Random Variables", 128 layers): no random state, identical on
+// every platform with IEEE doubles and the same libm.
+inline const Rng::Ziggurat& Rng::ziggurat() {
+  static const Ziggurat table = [] {
+    Ziggurat z;
+    const double m = 2147483648.0;  // 2^31
+    double dn = Ziggurat::kR, tn = dn;
+    const double q = Ziggurat::kV / std::exp(-0.5 * dn * dn);
+    z.k[0] = static_cast<uint32_t>((dn / q) * m);
+    z.k[1] = 0;
+    z.w[0] = q / m, z.w[127] = dn / m;
+    z.f[0] = 1.0, z.f[127] = std::exp(-0.5 * dn * dn);
+    for (int i = 126; i >= 1; --i) {
+      dn = std::sqrt(-2.0 * std::log(Ziggurat::kV / dn + std::exp(-0.5 * dn * dn)));
+      z.k[i + 1] = static_cast<uint32_t>((dn / tn) * m);
+      tn = dn;
+      z.f[i] = std::exp(-0.5 * dn * dn);
+      z.w[i] = dn / m;
     }
-    return t;
+    return z;
   }();
-  return table.data();
+  return table;
 }
 
 // Deterministic value noise in [0, 1) from integer lattice coordinates; used

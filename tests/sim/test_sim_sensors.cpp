@@ -49,6 +49,28 @@ TEST(SimCamera, KnownPointLandsOnItsProjectedPixel) {
   }
 }
 
+// The sensor-noise normal (ziggurat) against N(0, 1): moments, the share
+// beyond 1, 2 and 3 sigma, and tails beyond the 3.44 sigma of its base layer.
+TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
+  Rng rng(12);
+  const int n = 2000000;
+  double s1 = 0, s2 = 0, s4 = 0;
+  int beyond[3] = {0, 0, 0}, tail = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = rng.fast_normal();
+    s1 += x, s2 += x * x, s4 += x * x * x * x;
+    for (int k = 0; k < 3; ++k) beyond[k] += std::abs(x) > k + 1;
+    tail += std::abs(x) > 3.6;
+  }
+  const double mean = s1 / n, var = s2 / n - mean * mean;
+  EXPECT_NEAR(mean, 0, 5 / std::sqrt(double(n)));
+  EXPECT_NEAR(var, 1, 0.004);
+  EXPECT_NEAR(s4 / n, 3, 0.03);  // kurtosis of the normal
+  const double ref[3] = {0.317311, 0.0455003, 0.0026998};  // P(|x| > k), k = 1, 2, 3
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(double(beyond[k]) / n, ref[k], 5 * std::sqrt(ref[k] / n)) << k;
+  EXPECT_NEAR(double(tail) / n, 3.182e-4, 5 * std::sqrt(3.182e-4 / n));  // P(|x| > 3.6)
+}
+
 TEST(SimCamera, IntrinsicsFollowTheFieldOfView) {
   CameraSpec spec;
   spec.width = 200, spec.height = 100, spec.hfov_deg = 90;
