@@ -4,7 +4,7 @@
 // recording = CDR encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
 // (World::raycast_all), in rays per second.
-//   bench_sim [--duration S] [--paper-duration S] [--json]
+//   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--json]
 #include <chrono>
 #include <ctime>
 #include <cstdio>
@@ -87,19 +87,27 @@ nlohmann::json ray_reference(bool print) {
 int main(int argc, char** argv) {
   double duration = 60, paper_duration = 10;
   bool json = false;
+  std::string only = "all";  // --preset: run one preset's two scenarios (profiling)
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--duration") && i + 1 < argc) duration = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--paper-duration") && i + 1 < argc) paper_duration = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--preset") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--json")) json = true;
     else {
-      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--json]\n");
+      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--json]\n");
       return 2;
     }
   }
   nlohmann::json doc = {{"runs", nlohmann::json::array()}};
   if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
-  for (const char* sc : {"loading", "driving"}) doc["runs"].push_back(run_one("demo", sc, duration, !json));
-  for (const char* sc : {"loading", "driving"}) doc["runs"].push_back(run_one("paper", sc, paper_duration, !json));
+  if (only != "all" && only != "demo" && only != "paper") {
+    std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
+    return 2;
+  }
+  for (const char* sc : {"loading", "driving"})
+    if (only != "paper") doc["runs"].push_back(run_one("demo", sc, duration, !json));
+  for (const char* sc : {"loading", "driving"})
+    if (only != "demo") doc["runs"].push_back(run_one("paper", sc, paper_duration, !json));
   doc["rays"] = ray_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());
   return 0;
