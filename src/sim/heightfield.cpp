@@ -39,6 +39,13 @@ bool dda(double gx, double gy, double dgx, double dgy, double t0, double t1, int
   return false;
 }
 
+// floor() as an int without the libm call (no SSE4.1 rounding in the
+// baseline x86-64 ISA); the grid coordinates it sees are small.
+inline int ifloor(double x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<double>(i));
+}
+
 // Clips [t0, t1] to the slab lo <= o + t d <= hi; false when empty.
 bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
   if (d == 0) return o >= lo && o <= hi;
@@ -185,6 +192,9 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
   const auto extent = static_cast<unsigned>(std::min(1e9, (t1 - t0) * std::max(std::abs(dgx), std::abs(dgy)) + 2));
   int level = std::min(levels_ - 1, 32 - __builtin_clz(extent - 1));  // ceil(log2(extent)), extent >= 2
   double ta = t0;
+  // Each step either descends into the current block or moves to the next
+  // one; both outcomes are computed and one is selected, because which one
+  // it is depends on the data and would mispredict as a branch.
   for (int guard = 4 * (ncx + ncy) + 8 * levels_; guard > 0; --guard) {
     const int a = ix >> level, b = iy >> level;
     // Exit of the block (a, b) of this level: the nearer of its x and y sides ahead.
@@ -193,31 +203,26 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
     const bool exit_x = tx <= ty;
     const double tb = std::max(ta, std::min(exit_x ? tx : ty, t1));
     const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-    if (zmin <= node_max(level, a, b)) {
-      if (level > 0) {
-        --level;
-        continue;
-      }
-      if (hit_cell(ix, iy, o, d, ta, tb, t, normal)) return true;
-    }
-    if (tb >= t1) return false;
+    const bool below = zmin <= node_max(level, a, b);
+    if (below && level == 0 && hit_cell(ix, iy, o, d, ta, tb, t, normal)) return true;
     // Into the neighbouring block: the exit axis steps exactly, the other
     // coordinate stays inside the rows (columns) of the block just left.
-    ta = tb;
-    if (exit_x) {
-      ix = pos_x ? (a + 1) << level : (a << level) - 1;
-      if (ix < 0 || ix >= ncx) return false;
-      iy = std::clamp(static_cast<int>(std::floor(gy + dgy * ta)), b << level, std::min(ncy, (b + 1) << level) - 1);
-    } else {
-      iy = pos_y ? (b + 1) << level : (b << level) - 1;
-      if (iy < 0 || iy >= ncy) return false;
-      ix = std::clamp(static_cast<int>(std::floor(gx + dgx * ta)), a << level, std::min(ncx, (a + 1) << level) - 1);
-    }
-    // Climb to the largest block newly entered; a parent the ray is still
-    // inside already failed the test, so climbing into it would only repeat it.
-    for (int was = exit_x ? a : b, now = exit_x ? ix >> level : iy >> level; level + 1 < levels_ && (was >> 1) != (now >> 1);
-         was >>= 1, now >>= 1)
-      ++level;
+    const int blk = exit_x ? a : b, other_blk = exit_x ? b : a;
+    const bool pos = exit_x ? pos_x : pos_y;
+    const int step = pos ? (blk + 1) << level : (blk << level) - 1;
+    const int other_n = exit_x ? ncy : ncx;
+    const int other = std::clamp(ifloor(exit_x ? gy + dgy * tb : gx + dgx * tb), other_blk << level,
+                                 std::min(other_n, (other_blk + 1) << level) - 1);
+    const bool descend = below && level > 0;
+    if (!descend && (tb >= t1 || step < 0 || step >= (exit_x ? ncx : ncy))) return false;
+    // Climb to the largest block newly entered (as many levels as the block
+    // index carries or borrows bits); a parent the ray is still inside
+    // already failed the test, so climbing into it would only repeat it.
+    const int climb = std::min(__builtin_ctz(static_cast<unsigned>(pos ? ~blk : blk | (1 << 30))), levels_ - 1 - level);
+    level = descend ? level - 1 : level + climb;
+    ix = descend ? ix : (exit_x ? step : other);
+    iy = descend ? iy : (exit_x ? other : step);
+    ta = descend ? ta : tb;
   }
   return false;
 }
