@@ -1,6 +1,5 @@
-// Heightfield ray casting: a walk over the maximum pyramid (skip what the
-// ray passes above, descend where it dips below) and an exact quadratic per
-// cell; the reference walk is a plain DDA over every cell.
+// Heightfield ray casting: a 2-D DDA over tiles, a second DDA over the cells
+// of each tile the ray might touch, and an exact quadratic per cell.
 #include "sim/heightfield.h"
 
 #include <algorithm>
@@ -39,13 +38,6 @@ bool dda(double gx, double gy, double dgx, double dgy, double t0, double t1, int
   return false;
 }
 
-// floor() as an int without the libm call (no SSE4.1 rounding in the
-// baseline x86-64 ISA); the grid coordinates it sees are small.
-inline int ifloor(double x) {
-  const int i = static_cast<int>(x);
-  return i - (x < static_cast<double>(i));
-}
-
 // Clips [t0, t1] to the slab lo <= o + t d <= hi; false when empty.
 bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
   if (d == 0) return o >= lo && o <= hi;
@@ -59,60 +51,36 @@ bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
 
 Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, float fill)
     : x0_(x0), y0_(y0), cell_(cell), nx_(nx), ny_(ny), h_(static_cast<size_t>(nx) * ny, fill) {
-  if (empty()) return;
-  int w = nx_ - 1, h = ny_ - 1;
-  size_t total = 0;
-  for (levels_ = 0; levels_ < kMaxLevels; ++levels_) {
-    w_[levels_] = w, hgt_[levels_] = h, off_[levels_] = total;
-    total += static_cast<size_t>(w) * h;
-    if (w == 1 && h == 1) break;
-    w = (w + 1) / 2, h = (h + 1) / 2;
-  }
-  ++levels_;
-  mip_.assign(total, fill);
-  max_ = min_ = fill;
+  tx_ = (nx_ - 1 + kTile - 1) / kTile;
+  ty_ = (ny_ - 1 + kTile - 1) / kTile;
+  tile_max_.assign(static_cast<size_t>(tx_) * ty_, fill);
+  sx_ = (tx_ + kSuper - 1) / kSuper, sy_ = (ty_ + kSuper - 1) / kSuper;
+  super_max_.assign(static_cast<size_t>(sx_) * sy_, fill);
+  max_ = fill;
 }
 
-void Heightfield::update_tiles() {
-  min_ = kInf;
-  update_tiles(0, 0, nx_ - 1, ny_ - 1);
-}
+void Heightfield::update_tiles() { update_tiles(0, 0, nx_ - 1, ny_ - 1); }
 
 void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
-  if (empty()) return;
-  float lowest = std::numeric_limits<float>::infinity();
-  for (int j = std::max(0, j0); j <= std::min(ny_ - 1, j1); ++j)
-    for (int i = std::max(0, i0); i <= std::min(nx_ - 1, i1); ++i) lowest = std::min(lowest, at(i, j));
-  min_ = std::min(min_, static_cast<double>(lowest));  // stays a lower bound when a part is lowered
-  if (!base_.empty()) min_ = -kInf;  // bare cells are holes: reaching the lowest vertex proves nothing
-  // Cells touching the vertex box, then their ancestors level by level.
-  int a0 = std::max(0, i0 - 1), a1 = std::min(nx_ - 2, i1), b0 = std::max(0, j0 - 1), b1 = std::min(ny_ - 2, j1);
+  const int a0 = std::max(0, (i0 - 1) / kTile), a1 = std::min(tx_ - 1, i1 / kTile);
+  const int b0 = std::max(0, (j0 - 1) / kTile), b1 = std::min(ty_ - 1, j1 / kTile);
   for (int b = b0; b <= b1; ++b) {
-    float* row = &mip_[static_cast<size_t>(b) * w_[0]];
     for (int a = a0; a <= a1; ++a) {
-      row[a] = std::max(std::max(at(a, b), at(a + 1, b)), std::max(at(a, b + 1), at(a + 1, b + 1)));
-      if (!base_.empty()) {
-        const size_t k = static_cast<size_t>(b) * nx_ + a;
-        const bool bare = h_[k] <= base_[k] + 1e-3f && h_[k + 1] <= base_[k + 1] + 1e-3f &&
-                          h_[k + nx_] <= base_[k + nx_] + 1e-3f && h_[k + nx_ + 1] <= base_[k + nx_ + 1] + 1e-3f;
-        if (bare) row[a] = -std::numeric_limits<float>::infinity();
-      }
+      float m = -std::numeric_limits<float>::infinity();
+      for (int j = b * kTile; j <= std::min(ny_ - 1, (b + 1) * kTile); ++j)
+        for (int i = a * kTile; i <= std::min(nx_ - 1, (a + 1) * kTile); ++i) m = std::max(m, at(i, j));
+      tile_max_[static_cast<size_t>(b) * tx_ + a] = m;
     }
   }
-  for (int l = 1; l < levels_; ++l) {
-    a0 >>= 1, a1 >>= 1, b0 >>= 1, b1 >>= 1;
-    const float* child = &mip_[off_[l - 1]];
-    const int cw = w_[l - 1], ch = hgt_[l - 1];
-    for (int b = b0; b <= b1; ++b) {
-      for (int a = a0; a <= a1; ++a) {
-        const int ca = 2 * a, cb = 2 * b, ca1 = std::min(ca + 1, cw - 1), cb1 = std::min(cb + 1, ch - 1);
-        const float m = std::max(std::max(child[static_cast<size_t>(cb) * cw + ca], child[static_cast<size_t>(cb) * cw + ca1]),
-                                 std::max(child[static_cast<size_t>(cb1) * cw + ca], child[static_cast<size_t>(cb1) * cw + ca1]));
-        mip_[off_[l] + static_cast<size_t>(b) * w_[l] + a] = m;
-      }
+  for (int b = b0 / kSuper; b <= b1 / kSuper; ++b) {
+    for (int a = a0 / kSuper; a <= a1 / kSuper; ++a) {
+      float m = -std::numeric_limits<float>::infinity();
+      for (int j = b * kSuper; j < std::min(ty_, (b + 1) * kSuper); ++j)
+        for (int i = a * kSuper; i < std::min(tx_, (a + 1) * kSuper); ++i) m = std::max(m, tile_max_[static_cast<size_t>(j) * tx_ + i]);
+      super_max_[static_cast<size_t>(b) * sx_ + a] = m;
     }
   }
-  max_ = mip_.back();
+  max_ = *std::max_element(super_max_.begin(), super_max_.end());
 }
 
 double Heightfield::height(double x, double y) const {
@@ -177,54 +145,30 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
   if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
   // Above the highest vertex nothing can be hit.
   if (!clip(o.z, d.z, -kInf, max_, &t0, &t1)) return false;
-  // A descending ray that starts above the lowest vertex hits by the time it reaches it.
-  if (d.z < 0 && o.z + d.z * t0 >= min_) t1 = std::min(t1, (min_ - o.z) / d.z * (1 + 1e-12) + 1e-9);
-  // The ray in cell units; a zero direction component never reaches a boundary.
-  const double inv = 1.0 / cell_, gx = (o.x - x0_) * inv, gy = (o.y - y0_) * inv;
-  const double dgx = d.x * inv, dgy = d.y * inv;
-  const bool pos_x = dgx >= 0, pos_y = dgy >= 0;
-  const double idx = dgx != 0 ? 1.0 / dgx : kInf, idy = dgy != 0 ? 1.0 / dgy : kInf;
-  const int ncx = nx_ - 1, ncy = ny_ - 1;
-  int ix = std::clamp(static_cast<int>(std::floor(gx + dgx * t0)), 0, ncx - 1);
-  int iy = std::clamp(static_cast<int>(std::floor(gy + dgy * t0)), 0, ncy - 1);
-  // Start at blocks about as long as the ray's footprint; larger ones would
-  // only be descended through.
-  const auto extent = static_cast<unsigned>(std::min(1e9, (t1 - t0) * std::max(std::abs(dgx), std::abs(dgy)) + 2));
-  int level = std::min(levels_ - 1, 32 - __builtin_clz(extent - 1));  // ceil(log2(extent)), extent >= 2
-  double ta = t0;
-  // Each step either descends into the current block or moves to the next
-  // one; both outcomes are computed and one is selected, because which one
-  // it is depends on the data and would mispredict as a branch.
-  for (int guard = 4 * (ncx + ncy) + 8 * levels_; guard > 0; --guard) {
-    const int a = ix >> level, b = iy >> level;
-    // Exit of the block (a, b) of this level: the nearer of its x and y sides ahead.
-    const double tx = dgx != 0 ? ((pos_x ? (a + 1) << level : a << level) - gx) * idx : kInf;
-    const double ty = dgy != 0 ? ((pos_y ? (b + 1) << level : b << level) - gy) * idy : kInf;
-    const bool exit_x = tx <= ty;
-    const double tb = std::max(ta, std::min(exit_x ? tx : ty, t1));
-    const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-    const bool below = zmin <= node_max(level, a, b);
-    if (below && level == 0 && hit_cell(ix, iy, o, d, ta, tb, t, normal)) return true;
-    // Into the neighbouring block: the exit axis steps exactly, the other
-    // coordinate stays inside the rows (columns) of the block just left.
-    const int blk = exit_x ? a : b, other_blk = exit_x ? b : a;
-    const bool pos = exit_x ? pos_x : pos_y;
-    const int step = pos ? (blk + 1) << level : (blk << level) - 1;
-    const int other_n = exit_x ? ncy : ncx;
-    const int other = std::clamp(ifloor(exit_x ? gy + dgy * tb : gx + dgx * tb), other_blk << level,
-                                 std::min(other_n, (other_blk + 1) << level) - 1);
-    const bool descend = below && level > 0;
-    if (!descend && (tb >= t1 || step < 0 || step >= (exit_x ? ncx : ncy))) return false;
-    // Climb to the largest block newly entered (as many levels as the block
-    // index carries or borrows bits); a parent the ray is still inside
-    // already failed the test, so climbing into it would only repeat it.
-    const int climb = std::min(__builtin_ctz(static_cast<unsigned>(pos ? ~blk : blk | (1 << 30))), levels_ - 1 - level);
-    level = descend ? level - 1 : level + climb;
-    ix = descend ? ix : (exit_x ? step : other);
-    iy = descend ? iy : (exit_x ? other : step);
-    ta = descend ? ta : tb;
-  }
-  return false;
+  const double super = cell_ * kTile * kSuper;
+  return dda((o.x - x0_) / super, (o.y - y0_) / super, d.x / super, d.y / super, t0, t1, sx_, sy_,
+             [&](int a, int b, double ta, double tb) {
+               const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+               if (zmin > super_max_[static_cast<size_t>(b) * sx_ + a]) return false;
+               const double tile = cell_ * kTile;
+               const double gx = (o.x - x0_) / tile - a * kSuper, gy = (o.y - y0_) / tile - b * kSuper;
+               const int ntx = std::min(kSuper, tx_ - a * kSuper), nty = std::min(kSuper, ty_ - b * kSuper);
+               return dda(gx, gy, d.x / tile, d.y / tile, ta, tb, ntx, nty, [&](int i, int j, double ca, double cb) {
+                 return tile_hit(a * kSuper + i, b * kSuper + j, o, d, ca, cb, t, normal);
+               });
+             });
+}
+
+// Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
+bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t,
+                           Vec3* normal) const {
+  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+  if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
+  const double cx = (o.x - x0_) / cell_ - a * kTile, cy = (o.y - y0_) / cell_ - b * kTile;
+  const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
+  return dda(cx, cy, d.x / cell_, d.y / cell_, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
+    return hit_cell(a * kTile + i, b * kTile + j, o, d, ca, cb, t, normal);
+  });
 }
 
 bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t,
@@ -233,10 +177,7 @@ bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, 
   double t0 = t_min, t1 = t_max;
   if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
   return dda((o.x - x0_) / cell_, (o.y - y0_) / cell_, d.x / cell_, d.y / cell_, t0, t1, nx_ - 1, ny_ - 1,
-             [&](int i, int j, double ca, double cb) {
-               if (node_max(0, i, j) == -std::numeric_limits<float>::infinity()) return false;  // bare (set_base)
-               return hit_cell(i, j, o, d, ca, cb, t, normal);
-             });
+             [&](int i, int j, double ca, double cb) { return hit_cell(i, j, o, d, ca, cb, t, normal); });
 }
 
 }  // namespace sensvla::sim

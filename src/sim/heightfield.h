@@ -4,16 +4,14 @@
 // Heights live on vertices: vertex (i, j) is at (x0 + i*cell, y0 + j*cell),
 // i < nx, j < ny, row-major with i fastest. The surface inside a cell is the
 // bilinear patch through its four corners, so along a ray it is a quadratic
-// in t and each cell is intersected exactly (no marching error). A maximum
-// mip pyramid (level l: the highest vertex of each 2^l x 2^l block of cells)
-// lets a ray skip every block it passes above with one comparison; the walk
-// climbs to the largest block it newly enters and descends where the ray
-// dips below a block's top, so grazing lidar rays over gentle terrain and camera rays
-// running out towards the horizon take a few dozen steps, not one per cell.
+// in t and each cell is intersected exactly (no marching error). A coarse
+// grid of tiles (kTile x kTile cells) keeps each tile's highest vertex; a
+// ray skips whole tiles whose top it passes above, which is what makes
+// grazing lidar rays over gentle terrain cheap; super-tiles of 8 x 8 tiles
+// do the same at 32 m for camera rays running out towards the horizon.
 #pragma once
 
 #include <cstdint>
-#include <utility>
 #include <vector>
 
 #include "sim/geometry.h"
@@ -22,6 +20,9 @@ namespace sensvla::sim {
 
 class Heightfield {
  public:
+  static constexpr int kTile = 8;   // cells per tile side
+  static constexpr int kSuper = 8;  // tiles per super-tile side (32 m of 0.5 m terrain)
+
   Heightfield() = default;
   Heightfield(double x0, double y0, double cell, int nx, int ny, float fill = 0.f);
 
@@ -36,16 +37,11 @@ class Heightfield {
 
   float at(int i, int j) const { return h_[static_cast<size_t>(j) * nx_ + i]; }
   void set(int i, int j, float h) { h_[static_cast<size_t>(j) * nx_ + i] = h; }
-  // Recomputes the maximum pyramid after set(); the whole grid, or the
-  // blocks touching the vertex box [i0, i1] x [j0, j1].
+  // Recomputes tile maxima after set(); the whole grid, or the tiles
+  // touching the vertex box [i0, i1] x [j0, j1].
   void update_tiles();
   void update_tiles(int i0, int j0, int i1, int j1);
   double max_height() const { return max_; }
-  // Optional per-vertex floor (same layout as the heights): a cell whose four
-  // vertices all lie within 1 mm of it is empty and never hit, so the pile's
-  // grid leaves the bare ground around and under it to the terrain. Call
-  // before update_tiles().
-  void set_base(std::vector<float> base) { base_ = std::move(base); }
 
   // Bilinear height at (x, y); positions outside the grid take the nearest edge value.
   double height(double x, double y) const;
@@ -55,8 +51,8 @@ class Heightfield {
   // First intersection of o + t d (t in [t_min, t_max]) with the surface
   // over the grid's footprint; fills *t and the unit surface normal.
   bool raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
-  // The same intersection by the pre-pyramid walk (a DDA over every cell
-  // the ray crosses): the plain reference the tests hold raycast() to.
+  // The same intersection by a plain DDA over every cell the ray crosses
+  // (no tiles, no bounds): the reference the tests hold raycast() to.
   bool raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
 
  private:
@@ -64,17 +60,13 @@ class Heightfield {
 
   double x0_ = 0, y0_ = 0, cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  float node_max(int level, int a, int b) const { return mip_[off_[level] + static_cast<size_t>(b) * w_[level] + a]; }
-  static constexpr int kMaxLevels = 24;
-  std::vector<float> h_, base_;
-  // Level l holds w_[l] x h_l blocks of 2^l x 2^l cells from offset off_[l];
-  // level 0 is one cell (the highest of its four vertices), the last level one block.
-  std::vector<float> mip_;
-  int levels_ = 0;
-  int w_[kMaxLevels] = {}, hgt_[kMaxLevels] = {};
-  size_t off_[kMaxLevels] = {};
+  bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t, Vec3* normal) const;
+  int tx_ = 0, ty_ = 0;  // tiles along x and y
+  int sx_ = 0, sy_ = 0;  // super-tiles
+  std::vector<float> h_;
+  std::vector<float> tile_max_;
+  std::vector<float> super_max_;
   double max_ = 0;
-  double min_ = 0;  // lower bound of every vertex (exact after a full update)
 };
 
 }  // namespace sensvla::sim

@@ -126,16 +126,7 @@ bool ray_cylinder(const Cylinder& cy, const Vec3& o, const Vec3& d, double t_min
 
 void World::finalize() {
   if (!terrain.empty()) terrain.update_tiles();
-  if (!pile.empty()) {
-    // The pile's grid holds ground + material; where there is no material the
-    // terrain answers (one exact surface, not two coinciding ones).
-    std::vector<float> base(static_cast<size_t>(pile.nx()) * pile.ny());
-    for (int j = 0; j < pile.ny(); ++j)
-      for (int i = 0; i < pile.nx(); ++i)
-        base[static_cast<size_t>(j) * pile.nx() + i] = static_cast<float>(ground_height(pile.x0() + i * pile.cell(), pile.y0() + j * pile.cell()));
-    pile.set_base(std::move(base));
-    pile.update_tiles();
-  }
+  if (!pile.empty()) pile.update_tiles();
   rasterise_layer();
 }
 

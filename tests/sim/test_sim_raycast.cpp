@@ -80,10 +80,10 @@ TEST(SimRaycast, HeightfieldMatchesBruteForceMarching) {
   }
 }
 
-// The pyramid walk against the plain every-cell DDA: same hit, same t, same
+// The tiled walk against the plain every-cell DDA: same hit, same t, same
 // normal, on the terrain and on a pile before and after digging (which
-// updates part of the pyramid), for rays from every height and direction.
-TEST(SimRaycast, HeightfieldPyramidEqualsEveryCellWalk) {
+// updates part of the tile maxima), for rays from every height and direction.
+TEST(SimRaycast, HeightfieldTilesEqualEveryCellWalk) {
   Rng rng(17);
   Scene scene = make_loading_scene(rng);
   World& w = scene.world;
