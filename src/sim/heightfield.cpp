@@ -1,5 +1,6 @@
 // Heightfield ray casting: a 2-D DDA over tiles, a second DDA over the cells
-// of each tile the ray might touch, and an exact quadratic per cell.
+// of each tile the ray might touch, and an exact quadratic per cell. The ray
+// is put in cell units once (CellRay); the walks then only multiply and add.
 #include "sim/heightfield.h"
 
 #include <algorithm>
@@ -11,17 +12,26 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// floor() as an int without the libm call (no SSE4.1 rounding in the
+// baseline x86-64 ISA); grid coordinates are small.
+inline int ifloor(double x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<double>(i));
+}
+
 // Visits the cells of a grid (unit cells, n_x by n_y) crossed by the 2-D ray
 // g + t*dg for t in [t0, t1], in order; stops when visit returns true.
+// (igx, igy) = (1/dgx, 1/dgy), infinite along a zero component.
 template <class F>
-bool dda(double gx, double gy, double dgx, double dgy, double t0, double t1, int n_x, int n_y, F&& visit) {
+bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, double t0, double t1, int n_x, int n_y,
+         F&& visit) {
   const double px = gx + dgx * t0, py = gy + dgy * t0;
-  int ix = std::clamp(static_cast<int>(std::floor(px)), 0, n_x - 1);
-  int iy = std::clamp(static_cast<int>(std::floor(py)), 0, n_y - 1);
+  int ix = std::clamp(ifloor(px), 0, n_x - 1);
+  int iy = std::clamp(ifloor(py), 0, n_y - 1);
   const int sx = dgx > 0 ? 1 : -1, sy = dgy > 0 ? 1 : -1;
-  const double ddx = dgx != 0 ? std::abs(1.0 / dgx) : kInf, ddy = dgy != 0 ? std::abs(1.0 / dgy) : kInf;
-  double nx_t = dgx != 0 ? ((dgx > 0 ? ix + 1 - gx : ix - gx) / dgx) : kInf;
-  double ny_t = dgy != 0 ? ((dgy > 0 ? iy + 1 - gy : iy - gy) / dgy) : kInf;
+  const double ddx = std::abs(igx), ddy = std::abs(igy);
+  double nx_t = dgx != 0 ? (dgx > 0 ? ix + 1 - gx : ix - gx) * igx : kInf;
+  double ny_t = dgy != 0 ? (dgy > 0 ? iy + 1 - gy : iy - gy) * igy : kInf;
   double t = t0;
   while (t < t1) {
     const double tn = std::min({nx_t, ny_t, t1});
@@ -101,15 +111,24 @@ void Heightfield::gradient(double x, double y, double* dhdx, double* dhdy) const
   *dhdy = ((h01 - h00) + (h00 - h10 - h01 + h11) * u) / cell_;
 }
 
-bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, double ta, double tb, double* t,
-                           Vec3* normal) const {
+Heightfield::CellRay Heightfield::cell_ray(const Vec3& o, const Vec3& d) const {
+  const double inv = 1.0 / cell_;
+  CellRay r;
+  r.gx = (o.x - x0_) * inv, r.gy = (o.y - y0_) * inv, r.dgx = d.x * inv, r.dgy = d.y * inv;
+  r.igx = r.dgx != 0 ? 1.0 / r.dgx : kInf, r.igy = r.dgy != 0 ? 1.0 / r.dgy : kInf;
+  r.inv_cell = inv;
+  return r;
+}
+
+bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
+                           double* t, Vec3* normal) const {
   const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
   const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
   if (zmin > std::max(std::max(h00, h10), std::max(h01, h11))) return false;
   // Patch h(u, v) = h00 + a u + b v + e u v with u, v linear in t.
   const double a = h10 - h00, b = h01 - h00, e = h00 - h10 - h01 + h11;
-  const double u0 = (o.x - x0_) / cell_ - i, v0 = (o.y - y0_) / cell_ - j;
-  const double du = d.x / cell_, dv = d.y / cell_;
+  const double u0 = r.gx - i, v0 = r.gy - j;
+  const double du = r.dgx, dv = r.dgy;
   const double c0 = h00 + a * u0 + b * v0 + e * u0 * v0;
   const double c1 = a * du + b * dv + e * (u0 * dv + v0 * du);
   const double c2 = e * du * dv;
@@ -135,7 +154,7 @@ bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, double ta
   if (!(hit >= ta && hit <= tb)) return false;
   *t = hit;
   const double u = u0 + du * hit, v = v0 + dv * hit;
-  *normal = normalized({-(a + e * v) / cell_, -(b + e * u) / cell_, 1.0});
+  *normal = normalized({-(a + e * v) * r.inv_cell, -(b + e * u) * r.inv_cell, 1.0});
   return true;
 }
 
@@ -145,29 +164,31 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
   if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
   // Above the highest vertex nothing can be hit.
   if (!clip(o.z, d.z, -kInf, max_, &t0, &t1)) return false;
-  const double super = cell_ * kTile * kSuper;
-  return dda((o.x - x0_) / super, (o.y - y0_) / super, d.x / super, d.y / super, t0, t1, sx_, sy_,
-             [&](int a, int b, double ta, double tb) {
+  // Tiles and super-tiles are 8 and 64 cells: exact binary scalings of the cell ray.
+  const CellRay r = cell_ray(o, d);
+  constexpr double kT = 1.0 / kTile, kS = 1.0 / (kTile * kSuper);
+  return dda(r.gx * kS, r.gy * kS, r.dgx * kS, r.dgy * kS, r.igx * (kTile * kSuper), r.igy * (kTile * kSuper), t0, t1,
+             sx_, sy_, [&](int a, int b, double ta, double tb) {
                const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
                if (zmin > super_max_[static_cast<size_t>(b) * sx_ + a]) return false;
-               const double tile = cell_ * kTile;
-               const double gx = (o.x - x0_) / tile - a * kSuper, gy = (o.y - y0_) / tile - b * kSuper;
+               const double gx = r.gx * kT - a * kSuper, gy = r.gy * kT - b * kSuper;
                const int ntx = std::min(kSuper, tx_ - a * kSuper), nty = std::min(kSuper, ty_ - b * kSuper);
-               return dda(gx, gy, d.x / tile, d.y / tile, ta, tb, ntx, nty, [&](int i, int j, double ca, double cb) {
-                 return tile_hit(a * kSuper + i, b * kSuper + j, o, d, ca, cb, t, normal);
-               });
+               return dda(gx, gy, r.dgx * kT, r.dgy * kT, r.igx * kTile, r.igy * kTile, ta, tb, ntx, nty,
+                          [&](int i, int j, double ca, double cb) {
+                            return tile_hit(a * kSuper + i, b * kSuper + j, o, d, r, ca, cb, t, normal);
+                          });
              });
 }
 
 // Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
-bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t,
-                           Vec3* normal) const {
+bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
+                           double* t, Vec3* normal) const {
   const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
   if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
-  const double cx = (o.x - x0_) / cell_ - a * kTile, cy = (o.y - y0_) / cell_ - b * kTile;
+  const double cx = r.gx - a * kTile, cy = r.gy - b * kTile;
   const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
-  return dda(cx, cy, d.x / cell_, d.y / cell_, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
-    return hit_cell(a * kTile + i, b * kTile + j, o, d, ca, cb, t, normal);
+  return dda(cx, cy, r.dgx, r.dgy, r.igx, r.igy, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
+    return hit_cell(a * kTile + i, b * kTile + j, o, d, r, ca, cb, t, normal);
   });
 }
 
@@ -176,8 +197,9 @@ bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, 
   if (empty()) return false;
   double t0 = t_min, t1 = t_max;
   if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
-  return dda((o.x - x0_) / cell_, (o.y - y0_) / cell_, d.x / cell_, d.y / cell_, t0, t1, nx_ - 1, ny_ - 1,
-             [&](int i, int j, double ca, double cb) { return hit_cell(i, j, o, d, ca, cb, t, normal); });
+  const CellRay r = cell_ray(o, d);
+  return dda(r.gx, r.gy, r.dgx, r.dgy, r.igx, r.igy, t0, t1, nx_ - 1, ny_ - 1,
+             [&](int i, int j, double ca, double cb) { return hit_cell(i, j, o, d, r, ca, cb, t, normal); });
 }
 
 }  // namespace sensvla::sim

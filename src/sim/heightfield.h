@@ -56,11 +56,20 @@ class Heightfield {
   bool raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
 
  private:
-  bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, double ta, double tb, double* t, Vec3* normal) const;
+  // A ray in cell units: origin (gx, gy) relative to vertex (0, 0), cells
+  // per unit t (dgx, dgy) and their inverses (infinite along a zero
+  // component), computed once per ray so that no step of the walk divides.
+  struct CellRay {
+    double gx, gy, dgx, dgy, igx, igy, inv_cell;
+  };
+  CellRay cell_ray(const Vec3& o, const Vec3& d) const;
+  bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
+                Vec3* normal) const;
 
   double x0_ = 0, y0_ = 0, cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, double ta, double tb, double* t, Vec3* normal) const;
+  bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
+                Vec3* normal) const;
   int tx_ = 0, ty_ = 0;  // tiles along x and y
   int sx_ = 0, sy_ = 0;  // super-tiles
   std::vector<float> h_;
