@@ -132,20 +132,7 @@ bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hi
     if (du > 1e-12) best = (w - u0) / du, what = 1, side = 1;
     if (du < -1e-12) best = (-w - u0) / du, what = 1, side = -1;
     if (t_floor < best) best = t_floor, what = 2;
-    const double bx = g.ax + g.ex * g.length, by = g.ay + g.ey * g.length;
-    const double dm_end = d.x * g.mbx + d.y * g.mby, dm_start = d.x * g.max_ + d.y * g.may;
-    if (dm_end > 1e-12) {
-      const double te = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end;
-      if (te < best) best = te, what = 4;
-    }
-    if (dm_start < -1e-12) {
-      const double ts = ((g.ax - o.x) * g.max_ + (g.ay - o.y) * g.may) / dm_start;
-      if (ts < best) best = ts, what = 5;
-    }
-    // The arch is lowest at the walls: a ray that stays below that height
-    // over [t_cur, best] cannot meet the ceiling in this segment.
-    const double z_high = d.z > 0 ? o.z + d.z * best : z_cur;
-    if (z_high >= g.height - g.arch * w * w) {
+    {
       const double A = g.arch * du * du, B = d.z + 2 * g.arch * u0 * du, C = o.z - g.height + g.arch * u0 * u0;
       double tc = kInf;
       if (A < 1e-14) {
@@ -155,6 +142,16 @@ bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hi
         if (disc >= 0) tc = (-B + std::sqrt(disc)) / (2 * A);
       }
       if (tc > t_cur && tc < best) best = tc, what = 3;
+    }
+    const double bx = g.ax + g.ex * g.length, by = g.ay + g.ey * g.length;
+    const double dm_end = d.x * g.mbx + d.y * g.mby, dm_start = d.x * g.max_ + d.y * g.may;
+    if (dm_end > 1e-12) {
+      const double te = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end;
+      if (te < best) best = te, what = 4;
+    }
+    if (dm_start < -1e-12) {
+      const double ts = ((g.ax - o.x) * g.max_ + (g.ay - o.y) * g.may) / dm_start;
+      if (ts < best) best = ts, what = 5;
     }
     if (best > t_max) return false;
     if (what == 4 || what == 5) {
