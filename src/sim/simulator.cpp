@@ -415,13 +415,20 @@ void SequenceRun::record_bev(int64_t start_ms) {
   img.encoding = "32FC3", img.step = static_cast<uint32_t>(nx * 12);
   img.data.resize(static_cast<size_t>(ny) * img.step);
   float* out = reinterpret_cast<float*>(img.data.data());
+  // Cell centres in the world step by the lidar's x and y axes; the ground
+  // height in the lidar frame is the third row of lidar_from_world.
+  const Vec3 ex = world_from_lidar.R.column(0), ey = world_from_lidar.R.column(1);
+  const Vec3 row_z{lidar_from_world.R.m[2][0], lidar_from_world.R.m[2][1], lidar_from_world.R.m[2][2]};
+  const double tz = lidar_from_world.t.z;
   for (int iy = 0; iy < ny; ++iy) {
+    const double ly = b.y_min + (iy + 0.5) * b.resolution;
     for (int ix = 0; ix < nx; ++ix, out += 3) {
-      const Vec3 p = world_from_lidar.apply({b.x_min + (ix + 0.5) * b.resolution, b.y_min + (iy + 0.5) * b.resolution, 0});
+      const double lx = b.x_min + (ix + 0.5) * b.resolution;
+      const double px = world_from_lidar.t.x + lx * ex.x + ly * ey.x, py = world_from_lidar.t.y + lx * ex.y + ly * ey.y;
       double ground, top;
       Material cls;
-      scene_.world.classify(p.x, p.y, -1, &ground, &top, &cls);
-      out[0] = static_cast<float>(lidar_from_world.apply({p.x, p.y, ground}).z);
+      scene_.world.classify(px, py, -1, &ground, &top, &cls);
+      out[0] = static_cast<float>(row_z.x * px + row_z.y * py + row_z.z * ground + tz);
       out[1] = top - ground > 0.3 ? 1.f : 0.f;
       out[2] = static_cast<float>(static_cast<int>(cls));
     }

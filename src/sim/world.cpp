@@ -140,17 +140,19 @@ double World::pile_material(double x, double y) const {
 double World::surface_height(double x, double y) const { return ground_height(x, y) + pile_material(x, y); }
 
 void World::classify(double x, double y, int /*segment_hint*/, double* ground, double* top, Material* cls) const {
-  *ground = ground_height(x, y);
-  const double m = pile_material(x, y);
-  *top = *ground + m;
+  const double g = ground_height(x, y);
+  double m = 0;  // pile_material(x, y), without a second ground lookup
+  if (!pile.empty() && x >= pile.x0() && y >= pile.y0() && x <= pile.x1() && y <= pile.y1())
+    m = std::max(0.0, pile.height(x, y) - g);
+  *ground = g;
+  *top = g + m;
   *cls = m > 0.05 ? Material::Pile : Material::Ground;
-  const int i = static_cast<int>(std::floor((x - layer_x0) / layer_cell));
-  const int j = static_cast<int>(std::floor((y - layer_y0) / layer_cell));
-  if (i < 0 || j < 0 || i >= layer_nx || j >= layer_ny) {
+  const double fi = (x - layer_x0) / layer_cell, fj = (y - layer_y0) / layer_cell;
+  if (!(fi >= 0 && fj >= 0 && fi < layer_nx && fj < layer_ny)) {
     if (underground) *cls = Material::Wall, *top = *ground + 5;  // solid rock around the tunnel
     return;
   }
-  const size_t k = static_cast<size_t>(j) * layer_nx + i;
+  const size_t k = static_cast<size_t>(fj) * layer_nx + static_cast<size_t>(fi);  // floor: both are >= 0
   if (layer_class[k] != 0 && layer_top[k] > *top) {
     *top = layer_top[k];
     *cls = static_cast<Material>(layer_class[k]);
