@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace sensvla::sim {
 namespace {
@@ -20,14 +21,29 @@ void build_terrain(World& w, Rng& rng) {
   }
   // Berms: low ridges bounding the work area on three sides.
   const double berm_y = rng.uniform(30, 38), berm_x = rng.uniform(-32, -26), berm_h = rng.uniform(1.0, 1.8);
-  for (int j = 0; j < w.terrain.ny(); ++j) {
-    for (int i = 0; i < w.terrain.nx(); ++i) {
-      const double x = w.terrain.x0() + i * w.terrain.cell(), y = w.terrain.y0() + j * w.terrain.cell();
+  // Each wave sin(kx x + ky y + ph) = sin(kx x) cos(ky y + ph) + cos(kx x) sin(ky y + ph)
+  // and each berm term depends on x or y alone: per-column and per-row
+  // tables instead of three sines and two exponentials per vertex.
+  const int nx = w.terrain.nx(), ny = w.terrain.ny();
+  std::vector<double> sx(3 * nx), cx(3 * nx), sy(3 * ny), cy(3 * ny), bx(nx), by(ny);
+  for (int i = 0; i < nx; ++i) {
+    const double x = w.terrain.x0() + i * w.terrain.cell(), dx = std::abs(x - berm_x);
+    for (int k = 0; k < 3; ++k) sx[3 * i + k] = std::sin(kx[k] * x), cx[3 * i + k] = std::cos(kx[k] * x);
+    bx[i] = berm_h * std::exp(-dx * dx / 3.0);
+  }
+  for (int j = 0; j < ny; ++j) {
+    const double y = w.terrain.y0() + j * w.terrain.cell(), dy = std::abs(std::abs(y) - berm_y);
+    for (int k = 0; k < 3; ++k) sy[3 * j + k] = std::sin(ky[k] * y + ph[k]), cy[3 * j + k] = std::cos(ky[k] * y + ph[k]);
+    by[j] = berm_h * std::exp(-dy * dy / 3.0);
+  }
+  for (int j = 0; j < ny; ++j) {
+    const double y = w.terrain.y0() + j * w.terrain.cell();
+    for (int i = 0; i < nx; ++i) {
+      const double x = w.terrain.x0() + i * w.terrain.cell();
       double h = 0;
-      for (int k = 0; k < 3; ++k) h += amp[k] * std::sin(kx[k] * x + ky[k] * y + ph[k]);
-      const double dy = std::abs(std::abs(y) - berm_y), dx = std::abs(x - berm_x);
-      if (x > berm_x - 2 && x < 80) h += berm_h * std::exp(-dy * dy / 3.0);
-      if (std::abs(y) < berm_y) h += berm_h * std::exp(-dx * dx / 3.0);
+      for (int k = 0; k < 3; ++k) h += amp[k] * (sx[3 * i + k] * cy[3 * j + k] + cx[3 * i + k] * sy[3 * j + k]);
+      if (x > berm_x - 2 && x < 80) h += by[j];
+      if (std::abs(y) < berm_y) h += bx[i];
       w.terrain.set(i, j, static_cast<float>(h));
     }
   }

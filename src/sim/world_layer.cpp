@@ -60,9 +60,21 @@ void World::rasterise_layer() {
     for (const auto& g : tunnel.segments()) {
       x0 = std::min(x0, g.ax), y0 = std::min(y0, g.ay), x1 = std::max(x1, g.ax), y1 = std::max(y1, g.ay);
     }
-    x0 -= 60, y0 -= 60, x1 += 60, y1 += 60;  // covers the BEV grid around either portal
+    // Galleries reach at most ~20 m off the centreline; beyond the layer
+    // classify() answers solid rock, as the layer itself does there.
+    x0 -= 25, y0 -= 25, x1 += 25, y1 += 25;
   } else {
-    x0 = terrain.x0(), y0 = terrain.y0(), x1 = terrain.x1(), y1 = terrain.y1();
+    // On the surface the layer only holds objects (classify() answers ground
+    // and pile everywhere else), so it spans their footprints, not the whole
+    // terrain: 100 x 80 m instead of 320 x 320 m of cells to fill per scene.
+    x0 = y0 = 1e18, x1 = y1 = -1e18;
+    auto cover = [&](double cx, double cy, double r) {
+      x0 = std::min(x0, cx - r - 1), y0 = std::min(y0, cy - r - 1), x1 = std::max(x1, cx + r + 1), y1 = std::max(y1, cy + r + 1);
+    };
+    for (const Sphere& s : spheres) cover(s.centre.x, s.centre.y, s.radius);
+    for (const Box& b : boxes) cover(b.centre.x, b.centre.y, std::hypot(b.half.x, b.half.y));
+    for (const Cylinder& c : cylinders) cover(c.x, c.y, c.radius);
+    if (x0 > x1) x0 = y0 = 0, x1 = y1 = 1;  // no objects: one empty patch
   }
   layer_x0 = x0, layer_y0 = y0;
   layer_nx = static_cast<int>((x1 - x0) / layer_cell) + 1;
