@@ -184,6 +184,7 @@ bool World::raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_
 RayContext World::prepare(const Vec3& origin, double range, int segment_hint) const {
   RayContext ctx;
   ctx.origin = origin;
+  ctx.nearest.fill(kInf);
   if (underground) ctx.segment = tunnel.locate(origin.x, origin.y, segment_hint);
   for (size_t i = 0; i < object_count(); ++i) {
     Vec3 c;
@@ -199,8 +200,13 @@ RayContext World::prepare(const Vec3& origin, double range, int segment_hint) co
       if (az - half < -M_PI) b0 = azimuth_bin(az - half + 2 * M_PI) - 1 - RayContext::kBins;
       if (az + half > M_PI) b1 = azimuth_bin(az + half - 2 * M_PI) + 1 + RayContext::kBins;
     }
+    // |hit - ray origin| >= |centre - origin| - r: r carries the margin for
+    // a ray origin that moved during the sweep.
+    const double near = std::max(0.0, dist - r);
     for (int b = b0; b <= b1; ++b) {
-      ctx.bins[(b + 2 * RayContext::kBins) % RayContext::kBins].push_back(static_cast<uint16_t>(i));
+      const int k = (b + 2 * RayContext::kBins) % RayContext::kBins;
+      ctx.bins[k].push_back(static_cast<uint16_t>(i));
+      ctx.nearest[k] = std::min(ctx.nearest[k], near);
     }
   }
   for (auto& bin : ctx.bins) {  // a wrapped range may register an object twice
@@ -238,7 +244,10 @@ bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double 
     }
     return found;
   }
-  for (uint16_t i : ctx.bins[azimuth_bin(fast_atan2(d.y, d.x))]) {
+  const int bin = azimuth_bin(fast_atan2(d.y, d.x));
+  const double near = ctx.nearest[bin];
+  if (found && t_max * t_max * dot(d, d) < near * near) return true;  // every object of the bin lies beyond the hit
+  for (uint16_t i : ctx.bins[bin]) {
     if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
   }
   return found;

@@ -117,6 +117,9 @@ struct RayContext {
   Vec3 origin;
   int segment = -1;  // tunnel segment of the origin
   std::array<std::vector<uint16_t>, kBins> bins;
+  // Per bin, a lower bound of the distance from the origin to any of its
+  // objects (m): a ray whose static hit is nearer skips the bin's objects.
+  std::array<double, kBins> nearest;
 };
 
 struct World {
