@@ -17,11 +17,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <numeric>
 
 #include "core/error.h"
+
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 namespace sensvla::lidar {
 namespace {
@@ -30,16 +35,24 @@ constexpr int32_t kNonFinite = -1;
 constexpr int32_t kOutOfRange = -2;
 
 // Cell of one point in the float32 arithmetic every path uses, or a drop code.
-inline int32_t cell_key(const float* p, int64_t b, const PillarGrid& g) {
+// Branch-free: v = (x - x_min) / size is inside [0, nx) exactly when
+// floor(v) is, and then floor(v) equals the truncation (int)v, so the same
+// cells as the definition come out without a floor. NaN fails every
+// comparison; the finiteness test comes first so NaN counts as non-finite.
+inline int32_t cell_key(const float* p, int32_t sample_base, const PillarGrid& g) {
+  uint32_t bad = 0;
   for (int d = 0; d < kPointDims; ++d) {
-    if (!std::isfinite(p[d])) return kNonFinite;
+    uint32_t bits;
+    std::memcpy(&bits, p + d, sizeof bits);
+    bad |= static_cast<uint32_t>((bits & 0x7f800000u) == 0x7f800000u);  // exponent all ones: inf or NaN
   }
-  float fx = std::floor((p[0] - g.x_min) / g.pillar_size);
-  float fy = std::floor((p[1] - g.y_min) / g.pillar_size);
-  bool inside = fx >= 0.0f && fx < static_cast<float>(g.nx) && fy >= 0.0f && fy < static_cast<float>(g.ny) &&
-                p[2] >= g.z_min && p[2] < g.z_max;
-  if (!inside) return kOutOfRange;
-  return static_cast<int32_t>(b * g.cells() + static_cast<int64_t>(fy) * g.nx + static_cast<int64_t>(fx));
+  float vx = (p[0] - g.x_min) / g.pillar_size;
+  float vy = (p[1] - g.y_min) / g.pillar_size;
+  bool inside = (vx >= 0.0f) & (vx < static_cast<float>(g.nx)) & (vy >= 0.0f) & (vy < static_cast<float>(g.ny)) &
+                (p[2] >= g.z_min) & (p[2] < g.z_max);
+  int32_t ix = static_cast<int32_t>(inside ? vx : 0.0f), iy = static_cast<int32_t>(inside ? vy : 0.0f);
+  int32_t key = inside ? sample_base + iy * static_cast<int32_t>(g.nx) + ix : kOutOfRange;
+  return bad ? kNonFinite : key;
 }
 
 // Decorates one pillar in place: rows [0, n) hold raw points in columns 0..4.
@@ -157,15 +170,42 @@ void Pillariser::select_pillars(int64_t batch_size, PillarStats& stats) {
   }
 }
 
-// A flat float32 buffer of `numel` elements that no earlier result still uses.
-torch::Tensor Pillariser::feature_buffer(int64_t numel) {
-  for (auto& buffer : feature_pool_) {
-    if (buffer.storage().use_count() != 1) continue;  // a returned Pillars still holds it
-    if (buffer.numel() < numel) buffer = torch::empty({numel}, torch::kFloat32);
+namespace {
+
+// A CPU tensor of `numel` elements for an output pool. Buffers of 2 MiB and
+// more are 2 MiB aligned and advised for transparent huge pages: the copy
+// pass writes rows scattered over the whole feature buffer, and with 4 KiB
+// pages nearly every write also misses the TLB (a nested page walk in a VM).
+torch::Tensor pool_tensor(int64_t numel, torch::ScalarType dtype) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  size_t bytes = static_cast<size_t>(numel) * c10::elementSize(dtype);
+#ifdef __linux__
+  if (bytes >= kHuge) {
+    size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+    void* data = std::aligned_alloc(kHuge, rounded);
+    if (data != nullptr) {
+      madvise(data, rounded, MADV_HUGEPAGE);  // advice only: without THP the buffer still works
+      return torch::from_blob(data, {numel}, [](void* ptr) { std::free(ptr); }, torch::TensorOptions(dtype));
+    }
+  }
+#endif
+  return torch::empty({numel}, dtype);
+}
+
+}  // namespace
+
+// `numel` elements from `pool` that no earlier result still uses: at most two
+// buffers per pool, reused once the caller dropped the result that held one.
+torch::Tensor Pillariser::pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype) {
+  for (auto& buffer : pool) {
+    // A returned Pillars still holds it: as a view (another TensorImpl on the
+    // storage) or as the buffer itself (a full-range slice may return self).
+    if (buffer.use_count() != 1 || buffer.storage().use_count() != 1) continue;
+    if (buffer.numel() < numel) buffer = pool_tensor(numel, dtype);
     return buffer.slice(0, 0, numel);
   }
-  auto fresh = torch::empty({numel}, torch::kFloat32);
-  if (feature_pool_.size() < 2) feature_pool_.push_back(fresh);
+  auto fresh = pool_tensor(numel, dtype);
+  if (pool.size() < 2) pool.push_back(fresh);
   return fresh;
 }
 
@@ -188,7 +228,9 @@ Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& ba
   key_.resize(n);
   slot_.resize(n);
   at::parallel_for(0, n, 8192, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) key_[i] = cell_key(p + i * kPointDims, bi ? bi[i] : 0, grid_);
+    for (int64_t i = begin; i < end; ++i) {
+      key_[i] = cell_key(p + i * kPointDims, static_cast<int32_t>((bi ? bi[i] : 0) * cells), grid_);
+    }
   });
   count_.assign(batch_size * cells, 0);
   nonempty_.assign(batch_size, 0);
@@ -200,41 +242,48 @@ Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& ba
     }
     int32_t r = count_[k]++;
     slot_[i] = r;
-    if (r == 0) ++nonempty_[k / cells];
+    if (r == 0) ++nonempty_[bi ? bi[i] : 0];
   }
   select_pillars(batch_size, out.stats);
 
   // Output index of each surviving cell, in (b, iy, ix) order.
   int64_t total = 0;
   for (int64_t b = 0; b < batch_size; ++b) total += std::min<int64_t>(nonempty_[b], grid_.max_pillars);
-  out.coords = torch::empty({total, 3}, torch::kInt64);
-  out.num_points = torch::empty({total}, torch::kInt64);
+  out.coords = pooled(coords_pool_, total * 3, torch::kInt64).view({total, 3});
+  out.num_points = pooled(num_pool_, total, torch::kInt64);
   int64_t* coords = out.coords.data_ptr<int64_t>();
   int64_t* num = out.num_points.data_ptr<int64_t>();
   int64_t next = 0;
-  for (int64_t k = 0; k < batch_size * cells; ++k) {
-    if (count_[k] == 0) continue;
-    if (pillar_[k] < 0) {
-      out.stats.in_dropped_pillars += count_[k];
-      continue;
+  for (int64_t b = 0, k = 0; b < batch_size; ++b) {
+    for (int64_t iy = 0; iy < grid_.ny; ++iy) {
+      for (int64_t ix = 0; ix < grid_.nx; ++ix, ++k) {
+        if (count_[k] == 0) continue;
+        if (pillar_[k] < 0) {
+          out.stats.in_dropped_pillars += count_[k];
+          continue;
+        }
+        pillar_[k] = static_cast<int32_t>(next);
+        coords[3 * next] = b;
+        coords[3 * next + 1] = iy;
+        coords[3 * next + 2] = ix;
+        num[next] = std::min<int64_t>(count_[k], m);
+        out.stats.over_point_cap += std::max<int64_t>(0, count_[k] - m);
+        ++next;
+      }
     }
-    pillar_[k] = static_cast<int32_t>(next);
-    int64_t cell = k % cells;
-    coords[3 * next] = k / cells;
-    coords[3 * next + 1] = cell / grid_.nx;
-    coords[3 * next + 2] = cell % grid_.nx;
-    num[next] = std::min<int64_t>(count_[k], m);
-    out.stats.over_point_cap += std::max<int64_t>(0, count_[k] - m);
-    ++next;
   }
 
-  out.features = feature_buffer(total * m * kPillarFeatures).view({total, m, kPillarFeatures});
+  if (total * m > std::numeric_limits<int32_t>::max()) {
+    throw_bad_input("pillarise (cpu): " + std::to_string(total) + " pillars of " + std::to_string(m) +
+                    " points exceed the 32-bit row index");
+  }
+  out.features = pooled(feature_pool_, total * m * kPillarFeatures, torch::kFloat32).view({total, m, kPillarFeatures});
   float* feat = out.features.data_ptr<float>();
   at::parallel_for(0, n, 8192, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       int32_t k = key_[i];
       if (k < 0 || pillar_[k] < 0 || slot_[i] >= m) continue;
-      std::memcpy(feat + (pillar_[k] * m + slot_[i]) * kPillarFeatures, p + i * kPointDims,
+      std::memcpy(feat + (static_cast<int64_t>(pillar_[k]) * m + slot_[i]) * kPillarFeatures, p + i * kPointDims,
                   sizeof(float) * kPointDims);
     }
   });

@@ -101,7 +101,7 @@ class Pillariser {
 
  private:
   void select_pillars(int64_t batch_size, PillarStats& stats);
-  torch::Tensor feature_buffer(int64_t numel);
+  static torch::Tensor pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype);
 
 
   PillarGrid grid_;
@@ -113,10 +113,10 @@ class Pillariser {
   std::vector<int32_t> count_;    // [batch * cells] points per cell
   std::vector<int32_t> pillar_;   // [batch * cells] output pillar index, -1 for none
   std::vector<int64_t> nonempty_; // [batch] non-empty cells per sample
-  // Up to two output feature buffers, reused once no result refers to them:
-  // a fresh 26 MB tensor per call (sensvla-2b) costs more in page faults
-  // than the pillarisation itself.
-  std::vector<torch::Tensor> feature_pool_;
+  // Up to two buffers per output, reused once no result refers to them: a
+  // fresh 26 MB feature tensor per call (sensvla-2b) costs more in page
+  // faults than the pillarisation itself, and so do coords and num_points.
+  std::vector<torch::Tensor> feature_pool_, coords_pool_, num_pool_;
 };
 
 // The decoration, from raw points by tensor ops. raw [P, M, 5] (padded rows
