@@ -196,17 +196,19 @@ torch::Tensor pool_tensor(int64_t numel, torch::ScalarType dtype) {
 
 // `numel` elements from `pool` that no earlier result still uses: at most two
 // buffers per pool, reused once the caller dropped the result that held one.
+// Results are always views with a TensorImpl of their own (returning a new
+// pool entry itself once let a held result be overwritten: its storage use
+// count was 1), so holding one shows in the storage's use count and
+// reshaping one in place cannot reshape the pool's buffer.
 torch::Tensor Pillariser::pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype) {
   for (auto& buffer : pool) {
-    // A returned Pillars still holds it: as a view (another TensorImpl on the
-    // storage) or as the buffer itself (a full-range slice may return self).
-    if (buffer.use_count() != 1 || buffer.storage().use_count() != 1) continue;
+    if (buffer.storage().use_count() != 1) continue;  // a returned Pillars still holds it
     if (buffer.numel() < numel) buffer = pool_tensor(numel, dtype);
-    return buffer.slice(0, 0, numel);
+    return buffer.slice(0, 0, numel).view({numel});
   }
   auto fresh = pool_tensor(numel, dtype);
   if (pool.size() < 2) pool.push_back(fresh);
-  return fresh;
+  return fresh.view({numel});
 }
 
 Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& batch_index, int64_t batch_size) {

@@ -85,6 +85,16 @@ TEST(Pillars, ReusedBuffersNeverOverwriteAHeldResult) {
   held_a = Pillars{};  // released: its buffer is reused
   expect_same_pillars(pillariser.run_cpu(c), held_c, 0.0);
   expect_same_pillars(held_b, pillarise_reference(pillariser.grid(), b));
+  // Reshaping a result in place, then dropping it, leaves the pool's buffers
+  // alone, also for the first results, whose buffers were created for them.
+  Pillariser fresh(config);
+  for (int round = 0; round < 3; ++round) {
+    auto reshaped = fresh.run_cpu(a);
+    reshaped.num_points.unsqueeze_(1);
+    reshaped.coords.unsqueeze_(0);
+    reshaped.features.unsqueeze_(0);
+  }
+  expect_same_pillars(fresh.run_cpu(a), pillarise_reference(fresh.grid(), a));
 }
 
 TEST(Pillars, CellBordersAreHalfOpen) {
