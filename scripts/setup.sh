@@ -12,7 +12,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-pthread libgloo-dev
   nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libpng-dev libturbojpeg0-dev zlib1g-dev libzstd-dev liblz4-dev libfastcdr-dev
+  libpng-dev libturbojpeg0-dev zlib1g-dev libzstd-dev liblz4-dev libfastcdr-dev libisal-dev
   libpcre2-dev libutf8proc-dev
   clang libclang-rt-14-dev
 )

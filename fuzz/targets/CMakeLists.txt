@@ -18,6 +18,8 @@ find_package(zstd REQUIRED)
 find_package(fastcdr REQUIRED)
 find_library(SENSVLA_FUZZ_LZ4 NAMES lz4 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_path(SENSVLA_FUZZ_ISAL_INCLUDE isa-l/crc.h REQUIRED)
+find_library(SENSVLA_FUZZ_ISAL NAMES isal REQUIRED)
 set(SENSVLA_IO_FUZZ_SOURCES
   ${SRC}/io/cdr.cpp ${SRC}/io/chunk_cache.cpp ${SRC}/io/compression.cpp ${SRC}/io/crc32.cpp ${SRC}/io/mcap_reader.cpp
   ${SRC}/io/mcap_records.cpp ${SRC}/io/mcap_writer.cpp ${SRC}/io/msg_definitions.cpp
@@ -25,10 +27,10 @@ set(SENSVLA_IO_FUZZ_SOURCES
   ${SRC}/core/error.cpp ${SRC}/core/mapped_file.cpp ${SRC}/core/atomic_file.cpp)
 # Compiled once, shared by both targets.
 add_library(sensvla_io_fuzz OBJECT ${SENSVLA_IO_FUZZ_SOURCES})
-target_include_directories(sensvla_io_fuzz PUBLIC ${SRC})
+target_include_directories(sensvla_io_fuzz PUBLIC ${SRC} ${SENSVLA_FUZZ_ISAL_INCLUDE})
 target_compile_definitions(sensvla_io_fuzz PUBLIC SENSVLA_VERSION="fuzz")
 target_link_libraries(sensvla_io_fuzz PUBLIC nlohmann_json::nlohmann_json zstd::libzstd_shared fastcdr ZLIB::ZLIB
-                      ${SENSVLA_FUZZ_LZ4})
+                      ${SENSVLA_FUZZ_LZ4} ${SENSVLA_FUZZ_ISAL})
 foreach(target fuzz_mcap_records fuzz_cdr)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE sensvla_io_fuzz)

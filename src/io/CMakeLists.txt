@@ -5,7 +5,10 @@
 if(NOT SENSVLA_MODEL_ONLY)
   find_package(zstd REQUIRED)
   find_package(fastcdr REQUIRED)
-  find_package(ZLIB REQUIRED)  # crc32 only
+  find_package(ZLIB REQUIRED)  # crc32_combine only
+  # ISA-L (Debian libisal-dev): the CRC-32 of every chunk read and written.
+  find_path(SENSVLA_ISAL_INCLUDE_DIR isa-l/crc.h REQUIRED)
+  find_library(SENSVLA_ISAL_LIBRARY NAMES isal REQUIRED)
   find_package(PNG REQUIRED)
   find_package(PkgConfig QUIET)
   if(PkgConfig_FOUND)
@@ -28,6 +31,8 @@ if(NOT SENSVLA_MODEL_ONLY)
       pointcloud.cpp
       sources.cpp
     DEPS sensvla_core zstd::libzstd_shared fastcdr ZLIB::ZLIB PNG::PNG)
+  target_include_directories(sensvla_io PRIVATE ${SENSVLA_ISAL_INCLUDE_DIR})
+  target_link_libraries(sensvla_io PUBLIC ${SENSVLA_ISAL_LIBRARY})
   if(TARGET PkgConfig::SENSVLA_LZ4)
     target_link_libraries(sensvla_io PUBLIC PkgConfig::SENSVLA_LZ4)
   else()

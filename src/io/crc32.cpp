@@ -1,7 +1,9 @@
-// CRC-32: zlib for speed, and a slicing-by-8 reference (eight 256-entry
-// tables, eight bytes per step) that the tests compare it with.
+// CRC-32: ISA-L for speed (carry-less multiply folding), zlib for combining,
+// and a slicing-by-8 reference (eight 256-entry tables, eight bytes per step)
+// that the tests compare both with.
 #include "io/crc32.h"
 
+#include <isa-l/crc.h>
 #include <zlib.h>
 
 #include <array>
@@ -33,7 +35,8 @@ const Tables& tables() {
 }  // namespace
 
 uint32_t crc32_update(uint32_t crc, const void* data, size_t size) {
-  return static_cast<uint32_t>(crc32_z(crc, static_cast<const Bytef*>(data), size));
+  // crc32_gzip_refl chains like zlib's crc32: pre- and post-inversion inside.
+  return crc32_gzip_refl(crc, static_cast<const unsigned char*>(data), static_cast<uint64_t>(size));
 }
 
 uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b) {

@@ -2,9 +2,10 @@
 // initial value and final xor 0xFFFFFFFF). Incremental, so the writer can
 // checksum the data section as it streams out.
 //
-// crc32_update() runs on zlib's crc32_z (braided, several bytes per cycle:
-// 3-4x our table loop, which made CRCs a third of a chunk read);
-// crc32_reference() is a plain slicing-by-8 loop kept to test it against.
+// crc32_update() runs on ISA-L's crc32_gzip_refl (PCLMULQDQ/AVX-512 folding,
+// dispatched at run time: ~43 GB/s here against zlib crc32_z's ~4.9 GB/s,
+// which had made CRCs 14 % of a full-file read); crc32_reference() is a plain
+// slicing-by-8 loop kept to test it against.
 #pragma once
 
 #include <cstddef>
