@@ -15,19 +15,16 @@ using namespace sensvla;
 
 int main(int argc, char** argv) {
   lidar::PillarBenchOptions o;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a == "--help" || a == "-h" || argc > 3 || a.empty() || a.find_first_not_of("0123456789") != std::string::npos) {
-      std::fprintf(a == "--help" || a == "-h" ? stdout : stderr,
-                   "usage: bench_lidar [POINTS [THREADS]]   (defaults 300000 1; `sensvla bench pillars --help` for "
-                   "the flags and --json)\n");
-      return a == "--help" || a == "-h" ? 0 : 2;
-    }
+  const std::string first = argc > 1 ? argv[1] : "";
+  if (first == "--help" || first == "-h") {
+    std::printf("usage: bench_lidar [POINTS [THREADS]]   (defaults 300000 1; `sensvla bench pillars --help` for the "
+                "flags and --json)\n");
+    return 0;
   }
   if (argc > 1) o.points = std::atoll(argv[1]);
   if (argc > 2) o.threads = std::atoi(argv[2]);
-  if (o.points < 1 || o.threads < 1) {
-    std::fprintf(stderr, "bench_lidar: POINTS and THREADS must be positive\n");
+  if (argc > 3 || o.points < 1 || o.threads < 1) {
+    std::fprintf(stderr, "usage: bench_lidar [POINTS [THREADS]] with positive counts\n");
     return 2;
   }
   for (const char* name : {"tiny", "sensvla-2b"}) {

@@ -192,15 +192,13 @@ torch::Tensor pool_tensor(int64_t numel, torch::ScalarType dtype) {
   return torch::empty({numel}, dtype);
 }
 
-}  // namespace
-
 // `numel` elements from `pool` that no earlier result still uses: at most two
 // buffers per pool, reused once the caller dropped the result that held one.
 // Results are always views with a TensorImpl of their own (returning a new
 // pool entry itself once let a held result be overwritten: its storage use
 // count was 1), so holding one shows in the storage's use count and
 // reshaping one in place cannot reshape the pool's buffer.
-torch::Tensor Pillariser::pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype) {
+torch::Tensor pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype) {
   for (auto& buffer : pool) {
     if (buffer.storage().use_count() != 1) continue;  // a returned Pillars still holds it
     if (buffer.numel() < numel) buffer = pool_tensor(numel, dtype);
@@ -210,6 +208,8 @@ torch::Tensor Pillariser::pooled(std::vector<torch::Tensor>& pool, int64_t numel
   if (pool.size() < 2) pool.push_back(fresh);
   return fresh.view({numel});
 }
+
+}  // namespace
 
 Pillars Pillariser::run_cpu(const torch::Tensor& points, const torch::Tensor& batch_index, int64_t batch_size) {
   check_cloud(points, batch_index, batch_size, "pillarise (cpu)");

@@ -101,8 +101,6 @@ class Pillariser {
 
  private:
   void select_pillars(int64_t batch_size, PillarStats& stats);
-  static torch::Tensor pooled(std::vector<torch::Tensor>& pool, int64_t numel, torch::ScalarType dtype);
-
 
   PillarGrid grid_;
   torch::Tensor cell_rank_;           // [cells] int64
