@@ -41,7 +41,7 @@ DemoScale demo_scale(const std::string& name) {
     s.val_per_group = 1;
     s.duration_s = 30;
     s.bev_steps = 300;
-    s.train_steps = 480;  // ~1 epoch of the 6 training sequences; the encoder cache makes more cheap
+    s.train_steps = 0;  // the config's 3 epochs of the 6 training sequences; the encoder cache makes 2 and 3 cheap
     s.val_every = 160;
     s.val_batches = 8;
     s.viz_every = 4;
@@ -51,11 +51,13 @@ DemoScale demo_scale(const std::string& name) {
     s.val_per_group = 4;
     s.duration_s = 60;
     s.bev_steps = 1500;
-    s.train_steps = 0;  // the config's epochs
-    s.val_every = 0;
-    s.val_batches = 0;
-    s.viz_every = 1;
-    s.eval_stride = 1;
+    // ~1 epoch of the 24 training sequences (~32k samples): more sequences, not more passes over few, is what
+    // held-out sequences need, and the whole run stays near half an hour on 2 cores (docs/eval.md).
+    s.train_steps = 4000;
+    s.val_every = 1000;
+    s.val_batches = 64;
+    s.viz_every = 2;
+    s.eval_stride = 4;
   } else if (name == "smoke") {  // the pipeline's own test: every stage, minutes not tens of minutes
     s.loading_sequences = s.driving_sequences = 2;
     s.val_per_group = 1;
