@@ -7,22 +7,26 @@
 namespace sensvla::sim {
 namespace {
 
-const std::vector<std::vector<std::string>>& prompts(Phase p, const std::string& dump) {
-  static std::vector<std::vector<std::string>> table;  // built per call: dump name varies
-  table = {
-      {"Load material from the pile and dump it into the " + dump,
-       "Fill the bucket at the pile face and empty it into the " + dump,
-       "Take a bucket of material from the pile and load the " + dump},
-      {"Dump the load into the " + dump, "Drive to the " + dump + " and empty the bucket",
-       "Carry the material to the " + dump + " and dump it"},
-      {"Go back to the pile for the next bucket", "Return to the pile face", "Back away and head to the pile again"},
-      {"Drive through the tunnel to the exit", "Follow the tunnel to the portal", "Drive out of the tunnel"},
-      {"Stop and wait", "Hold position for a moment", "Stop the machine"},
-      {"Back up a few metres", "Reverse a short distance", "Move back slowly"},
-      {"Stay at the tunnel exit", "Wait at the portal", "Park at the exit"},
-  };
-  (void)p;
-  return table;
+// Task prompts per phase group, three paraphrases each; "@" stands for the
+// dump's name. Immutable: operators on several threads read it at once.
+constexpr const char* kPrompts[7][3] = {
+    {"Load material from the pile and dump it into the @", "Fill the bucket at the pile face and empty it into the @",
+     "Take a bucket of material from the pile and load the @"},
+    {"Dump the load into the @", "Drive to the @ and empty the bucket", "Carry the material to the @ and dump it"},
+    {"Go back to the pile for the next bucket", "Return to the pile face", "Back away and head to the pile again"},
+    {"Drive through the tunnel to the exit", "Follow the tunnel to the portal", "Drive out of the tunnel"},
+    {"Stop and wait", "Hold position for a moment", "Stop the machine"},
+    {"Back up a few metres", "Reverse a short distance", "Move back slowly"},
+    {"Stay at the tunnel exit", "Wait at the portal", "Park at the exit"},
+};
+
+std::string prompt_text(int group, int variant, const std::string& dump) {
+  std::string out;
+  for (const char* c = kPrompts[group][variant]; *c; ++c) {
+    if (*c == '@') out += dump;
+    else out += *c;
+  }
+  return out;
 }
 
 int prompt_group(Phase p) {
@@ -67,7 +71,7 @@ Operator::Operator(const Scene& scene, OperatorStyle style, Rng rng)
 }
 
 std::string Operator::prompt() const {
-  return prompts(phase_, scene_->world.dump_name)[prompt_group(phase_)][prompt_variant_];
+  return prompt_text(prompt_group(phase_), prompt_variant_, scene_->world.dump_name);
 }
 
 void Operator::enter(Phase p, double t) {

@@ -3,6 +3,11 @@
 // and drives a tunnel to its exit, never touching an obstacle or a wall.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include "sim/operator.h"
 #include "sim/scene.h"
 #include "sim_test_util.h"
 
@@ -31,6 +36,40 @@ TEST(SimOperator, CompletesLoadingCyclesWithoutCollision) {
     EXPECT_GT(removed, 2.0) << "seed " << seed;            // the pile changed
     EXPECT_NEAR(removed, r.dumped_on_target, 0.05 * removed + 0.3) << "seed " << seed;
   }
+}
+
+// `sensvla simulate --jobs N` runs operators on several threads at once: the
+// task prompt of each must name its own site's dump target, however the
+// threads interleave (the prompt table was once rebuilt in shared storage on
+// every call, and a sequence could record the other site's "truck"/"hopper").
+TEST(SimOperator, PromptsAreThreadSafe) {
+  std::vector<Scene> scenes;
+  for (uint64_t seed = 1; scenes.size() < 2 && seed < 64; ++seed) {
+    Rng rng(seed, 0, "scene");
+    Scene s = make_loading_scene(rng);
+    if (scenes.empty() || s.world.dump_name != scenes[0].world.dump_name) scenes.push_back(std::move(s));
+  }
+  ASSERT_EQ(scenes.size(), 2u);
+  std::vector<Operator> ops;
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    Rng rng(7, i, "operator");
+    ops.emplace_back(scenes[i], OperatorStyle::draw(rng), rng);
+  }
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      const Operator& op = ops[t % 2];
+      const std::string& mine = scenes[t % 2].world.dump_name;
+      const std::string& other = scenes[1 - t % 2].world.dump_name;
+      for (int k = 0; k < 20000; ++k) {
+        const std::string p = op.prompt();
+        if (p.find(mine) == std::string::npos || p.find(other) != std::string::npos) ++wrong;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0);
 }
 
 TEST(SimOperator, TraversesTunnelWithoutCollision) {
