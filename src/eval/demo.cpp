@@ -52,7 +52,7 @@ DemoScale demo_scale(const std::string& name) {
     s.duration_s = 60;
     s.bev_steps = 1500;
     // ~1 epoch of the 24 training sequences (~32k samples): more sequences, not more passes over few, is what
-    // held-out sequences need, and the whole run stays near half an hour on 2 cores (docs/eval.md).
+    // held-out sequences need, and the whole run takes about 40 minutes on 2 cores (docs/eval.md).
     s.train_steps = 4000;
     s.val_every = 1000;
     s.val_batches = 64;
