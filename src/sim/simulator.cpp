@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "core/error.h"
 #include "io/image_codec.h"
@@ -308,8 +309,8 @@ void SequenceRun::control_tick(int64_t ms) {
   c.vx = command_.vx, c.articulation = command_.articulation;
   c.boom_rate = command_.boom_rate, c.bucket_rate = command_.bucket_rate;
   emit(kCommand, clocks_[kCommand], ns(ms), ns(ms), c);
-  if (operator_.prompt() != prompt_) {
-    prompt_ = operator_.prompt();
+  if (std::string p = operator_.prompt(); p != prompt_) {
+    prompt_ = std::move(p);
     emit(kPrompt, clocks_[kPrompt], ns(ms), ns(ms), io::msg::String{prompt_});
   }
   result_.times.recording += seconds_since(t0);
