@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/scene.h"
+#include "sim/sensors.h"
 #include "sim/simulator.h"
 
 using namespace sensvla::sim;
@@ -82,6 +83,58 @@ nlohmann::json ray_reference(bool print) {
   return {{"culled_rays_per_s", fast}, {"reference_rays_per_s", naive}, {"speedup", fast / naive}};
 }
 
+// The cameras' lattice renderer against the exact per-pixel cast, on the
+// demo front camera at eight headings from the start of a loading and a
+// tunnel scene (noise off, so the images differ only where the hits do).
+nlohmann::json camera_reference(bool print) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
+    Rng rng(7);
+    const Scene scene = make_scene(sc, rng, 60);
+    const World& w = scene.world;
+    CameraSpec spec = demo_preset().camera_front;
+    spec.noise = 0;
+    std::vector<Spot> lights;
+    if (w.underground) lights.push_back({{scene.start_x, scene.start_y, 3.1}, {std::cos(scene.start_yaw), std::sin(scene.start_yaw), -0.15}, std::cos(0.75), 12});
+    double t_fast = 0, t_exact = 0, diff = 0, casts = 0;
+    long pixels = 0, off = 0;
+    std::vector<uint8_t> a, b;
+    for (int k = 0; k < 8; ++k) {
+      const double yaw = scene.start_yaw + (w.underground ? (k % 2) * M_PI + 0.05 * k : k * M_PI / 4);
+      const Pose base{rot_z(yaw), {scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y)}};
+      const Pose cam = base * camera_mount_pose(spec.mount);
+      for (auto& l : lights) l.direction = normalized({std::cos(yaw), std::sin(yaw), -0.15});
+      constexpr int kReps = 5;
+      int n_cast = 0;
+      Rng r1(1), r2(1);
+      double t0 = thread_cpu();
+      for (int i = 0; i < kReps; ++i) render_camera(spec, cam, w, lights, 0, r1, &a, &n_cast);
+      t_fast += thread_cpu() - t0;
+      t0 = thread_cpu();
+      for (int i = 0; i < kReps; ++i) render_camera_exact(spec, cam, w, lights, 0, r2, &b);
+      t_exact += thread_cpu() - t0;
+      casts += n_cast;
+      for (size_t i = 0; i < a.size(); i += 3) {
+        int m = 0;
+        for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(a[i + c]) - int(b[i + c])));
+        diff += m, off += m > 8, ++pixels;
+      }
+    }
+    const double frames = 8 * 5;
+    nlohmann::json j = {{"scene", scenario_name(sc)}, {"lattice_us_per_frame", 1e6 * t_fast / frames},
+                        {"exact_us_per_frame", 1e6 * t_exact / frames}, {"speedup", t_exact / t_fast},
+                        {"cast_share", casts / pixels}, {"mean_abs_diff", diff / pixels},
+                        {"share_off_by_more_than_8", double(off) / pixels}};
+    if (print)
+      std::printf("camera %-8s (demo front, 8 headings): lattice %6.0f us/frame, exact per-pixel reference %6.0f us/frame (%.2fx); "
+                  "%.1f%% of pixels cast; |lattice - exact| mean %.2f levels, %.2f%% of pixels off by > 8\n",
+                  scenario_name(sc), 1e6 * t_fast / frames, 1e6 * t_exact / frames, t_exact / t_fast,
+                  100 * casts / pixels, diff / pixels, 100.0 * off / pixels);
+    out.push_back(j);
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,6 +162,7 @@ int main(int argc, char** argv) {
   for (const char* sc : {"loading", "driving"})
     if (only != "demo") doc["runs"].push_back(run_one("paper", sc, paper_duration, !json));
   doc["rays"] = ray_reference(!json);
+  doc["cameras"] = camera_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());
   return 0;
 }

@@ -10,6 +10,7 @@ if(NOT SENSVLA_MODEL_ONLY)
       presets.cpp
       recorder.cpp
       scene.cpp
+      camera.cpp
       sensors.cpp
       simulator.cpp
       tunnel.cpp
@@ -17,4 +18,9 @@ if(NOT SENSVLA_MODEL_ONLY)
       world_layer.cpp
       frame_render.cpp
     DEPS sensvla_io sensvla_core Threads::Threads)
+endif()
+# The ray casters are the simulator's hot loops: -O3, and sqrt without the
+# errno branch (no value changes; measured ~4 % faster, docs/benchmarks.md).
+if(TARGET sensvla_sim)
+  target_compile_options(sensvla_sim PRIVATE -O3 -fno-math-errno)
 endif()

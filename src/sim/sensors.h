@@ -54,9 +54,23 @@ struct Spot {
   double power = 60;         // irradiance at 1 m on axis (relative units)
 };
 
-// Renders (height, width, 3) 8-bit RGB into *rgb.
+// Renders (height, width, 3) 8-bit RGB into *rgb (camera.cpp). Objects
+// (boxes, spheres, cylinders) are ray cast at every pixel. The static scene
+// (terrain, pile, tunnel) is cast exactly on a lattice of 4 x 4 pixel blocks
+// whose corners are refined to 2 x 2 and then to single pixels wherever the
+// corners disagree (a miss beside a hit, another material, or a corner off
+// the plane of another); inside a block whose corners agree, each pixel's
+// static hit is the weighted intersection of its ray with the corners'
+// tangent planes. docs/sim.md gives the error against the exact image.
+// *static_casts (optional) receives the number of pixels cast exactly.
 void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
-                   const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb);
+                   const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
+                   int* static_casts = nullptr);
+// The same image with the full ray cast at every pixel: the reference for
+// the tests and the benchmark. Both draw the sensor noise in the same order,
+// so where their hits agree their pixels are identical.
+void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
+                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb);
 
 struct ImuBias {
   Vec3 accel, gyro;

@@ -256,18 +256,27 @@ SequenceResult SequenceRun::run() {
   const int64_t total_ms = std::llround(opts_.duration_s * 1000);
   ring_[0] = {machine_.base_pose(), machine_.front_pose(), machine_.state()};
   record_static();
+  // The world step (machine, operator) is not timed on its own: reading the
+  // thread's CPU clock is a system call, and two per 1 ms step cost more
+  // than the step. It is the loop's time less the stages timed inside it.
+  const StageTimes before = result_.times;
+  const double loop_start = clock::now();
   for (int64_t ms = 0; ms <= total_ms; ++ms) {
     handle_events(ms);
-    auto t0 = clock::now();
     if (ms % 40 == 0) control_tick(ms);
     machine_.step(command_, 0.001, &scene_.world);
     ring_[(ms + 1) % kRing] = {machine_.base_pose(), machine_.front_pose(), machine_.state()};
-    result_.times.world += seconds_since(t0);
     if (ms % 100 == 0) {
-      t0 = clock::now();
+      const double t0 = clock::now();
       recorder_.flush(ns(ms) > 200 * kMs ? ns(ms) - 200 * kMs : 0);  // no message arrives later than 200 ms
       result_.times.recording += seconds_since(t0);
     }
+  }
+  {
+    const StageTimes& t = result_.times;
+    const double timed = (t.lidar - before.lidar) + (t.cameras - before.cameras) + (t.bev - before.bev) +
+                         (t.recording - before.recording);
+    result_.times.world += std::max(0.0, seconds_since(loop_start) - timed);
   }
   auto t0 = clock::now();
   std::map<std::string, std::string> meta = {
@@ -345,7 +354,11 @@ void SequenceRun::handle_events(int64_t ms) {
     StreamClock& c = clocks_[which ? kCameraRear : kCameraFront];
     if (ms == c.next_ms) record_camera(which, ms), c.advance();
   }
-  auto t0 = clock::now();
+  // The small streams are timed together, and only on steps where one is due.
+  bool due = false;
+  for (int topic : {kImuFront, kImuRear, kImuCab, kOdom, kJoints, kInfoFront, kInfoRear}) due |= ms == clocks_[topic].next_ms;
+  if (!due) return;
+  const double t0 = clock::now();
   for (int which = 0; which < 3; ++which) {
     StreamClock& c = clocks_[kImuFront + which];
     if (ms == c.next_ms) record_imu(which, ms), c.advance();

@@ -34,7 +34,9 @@ struct SimOptions {
 };
 
 struct StageTimes {
-  double world = 0, lidar = 0, cameras = 0, bev = 0, recording = 0;  // wall seconds
+  // CPU seconds of the simulating thread; world = machine, operator and
+  // control tick (the main loop less the other stages).
+  double world = 0, lidar = 0, cameras = 0, bev = 0, recording = 0;
 };
 
 struct SequenceResult {

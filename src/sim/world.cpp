@@ -235,9 +235,12 @@ bool World::raycast_static(const Vec3& o, const Vec3& d, double t_max, int segme
   return found;
 }
 
-bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
-  bool found = raycast_static(o, d, t_max, ctx.segment, hit);
-  if (found) t_max = hit->t;
+bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  return raycast_static(o, d, t_max, ctx.segment, hit);
+}
+
+bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  bool found = false;
   if (std::abs(d.x) + std::abs(d.y) < 1e-9) {
     for (size_t i = 0; i < object_count(); ++i) {
       if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
@@ -246,11 +249,16 @@ bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double 
   }
   const int bin = azimuth_bin(fast_atan2(d.y, d.x));
   const double near = ctx.nearest[bin];
-  if (found && t_max * t_max * dot(d, d) < near * near) return true;  // every object of the bin lies beyond the hit
+  if (t_max * t_max * dot(d, d) < near * near) return false;  // every object of the bin lies beyond t_max
   for (uint16_t i : ctx.bins[bin]) {
     if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
   }
   return found;
+}
+
+bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
+  const bool found = raycast_static(o, d, t_max, ctx.segment, hit);
+  return cast_objects(ctx, o, d, found ? hit->t : t_max, hit) || found;
 }
 
 bool World::raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {

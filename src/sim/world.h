@@ -156,8 +156,18 @@ struct World {
 
   RayContext prepare(const Vec3& origin, double range, int segment_hint) const;
   bool raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  // The two halves of raycast(): the static scene (terrain, pile, tunnel),
+  // and the objects of the ray's azimuth bin nearer than t_max. raycast()
+  // is cast_static() followed by cast_objects() up to the static hit; the
+  // cameras call them apart (sensors.cpp).
+  bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   // Without a context: tests every object (reference path for the tests).
   bool raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+
+  // Objects (boxes, then spheres, then cylinders) and a bounding sphere of each.
+  size_t object_count() const { return boxes.size() + spheres.size() + cylinders.size(); }
+  void bound_object(size_t index, Vec3* centre, double* radius) const;
 
   // Shaves pile material above z = cut_z inside the rectangle centred at
   // (cx, cy) with the given yaw and half sizes, removing at most max_volume
@@ -167,8 +177,6 @@ struct World {
  private:
   bool raycast_static(const Vec3& o, const Vec3& d, double t_max, int segment, Hit* hit) const;
   bool raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
-  size_t object_count() const { return boxes.size() + spheres.size() + cylinders.size(); }
-  void bound_object(size_t index, Vec3* centre, double* radius) const;
   void rasterise_layer();
 };
 

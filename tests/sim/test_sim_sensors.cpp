@@ -8,6 +8,7 @@
 
 #include "sim/presets.h"
 #include "sim/rng.h"
+#include "sim/scene.h"
 #include "sim/sensors.h"
 #include "sim_test_util.h"
 
@@ -46,6 +47,45 @@ TEST(SimCamera, KnownPointLandsOnItsProjectedPixel) {
     const double u_ref = k.fx * pc.x / pc.z + k.cx, v_ref = k.fy * pc.y / pc.z + k.cy;
     EXPECT_NEAR(su / n, u_ref, 0.35) << trial;  // centroid of a disc ~4 px across
     EXPECT_NEAR(sv / n, v_ref, 0.35) << trial;
+  }
+}
+
+// The lattice renderer against the exact per-pixel cast, noise off, on a
+// loading site and in a tunnel at eight headings each: the images may
+// differ only on the few pixels where a block's corners missed a detail
+// (measured: mean 0.08 and 0.02 levels, 0.21 % and 0.02 % of pixels off by
+// more than 8), and the lattice must cast well under half of the pixels.
+TEST(SimCamera, LatticeRenderMatchesTheExactRender) {
+  for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
+    Rng scene_rng(7);
+    const Scene scene = make_scene(sc, scene_rng, 60);
+    const World& w = scene.world;
+    CameraSpec spec = demo_preset().camera_front;
+    spec.noise = 0;
+    double diff = 0, casts = 0;
+    long pixels = 0, off = 0;
+    for (int k = 0; k < 8; ++k) {
+      const double yaw = scene.start_yaw + (w.underground ? (k % 2) * M_PI + 0.05 * k : k * M_PI / 4);
+      const Pose base{rot_z(yaw), {scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y)}};
+      const Pose cam = base * camera_mount_pose(spec.mount);
+      std::vector<Spot> lights;
+      if (w.underground) lights.push_back({base.apply({0, 0, 3.1}), base.rotate(normalized({1, 0, -0.15})), std::cos(0.75), 12});
+      std::vector<uint8_t> fast, exact;
+      Rng r1(3), r2(3);
+      int n_cast = 0;
+      render_camera(spec, cam, w, lights, 0, r1, &fast, &n_cast);
+      render_camera_exact(spec, cam, w, lights, 0, r2, &exact);
+      ASSERT_EQ(fast.size(), exact.size());
+      casts += n_cast;
+      for (size_t i = 0; i < fast.size(); i += 3) {
+        int m = 0;
+        for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(fast[i + c]) - int(exact[i + c])));
+        diff += m, off += m > 8, ++pixels;
+      }
+    }
+    EXPECT_LT(diff / pixels, 0.4) << scenario_name(sc);
+    EXPECT_LT(double(off) / pixels, 0.01) << scenario_name(sc);
+    EXPECT_LT(casts / pixels, 0.4) << scenario_name(sc);
   }
 }
 

@@ -1,0 +1,340 @@
+// Ray-cast RGB cameras (see sensors.h): Lambertian shading with
+// per-material albedo, a procedural texture, sun + sky light or
+// headlights, dust as exponential fog, luminance noise, an sRGB-like
+// curve. Two renderers share everything but how the static scene is found:
+// render_camera_exact() casts every pixel; render_camera() casts a refined
+// lattice and fills smooth blocks from the corners' tangent planes.
+#include <algorithm>
+#include <cmath>
+
+#include "sim/sensors.h"
+
+namespace sensvla::sim {
+namespace {
+
+struct Rgb {
+  double r, g, b;
+};
+
+Rgb albedo(Material m, bool underground) {
+  switch (m) {
+    case Material::Ground: return underground ? Rgb{0.33, 0.31, 0.28} : Rgb{0.56, 0.49, 0.38};
+    case Material::Pile: return {0.52, 0.41, 0.30};
+    case Material::Wall: return {0.40, 0.39, 0.37};
+    case Material::DumpTarget: return {0.85, 0.62, 0.08};
+    case Material::Rock: return {0.46, 0.45, 0.43};
+    default: return {0, 0, 0};
+  }
+}
+
+// floor() as an integer without the libm call (no SSE4.1 rounding in the
+// baseline x86-64 ISA); exact for |x| < 2^63.
+inline int64_t ifloor(double x) {
+  const auto i = static_cast<int64_t>(x);
+  return i - (x < static_cast<double>(i));
+}
+
+// Linear [0, 1] -> sRGB-ish 8-bit through a table (no pow per pixel).
+const std::vector<uint8_t>& gamma_table() {
+  static const std::vector<uint8_t> table = [] {
+    std::vector<uint8_t> t(4096);
+    for (size_t i = 0; i < t.size(); ++i) t[i] = static_cast<uint8_t>(std::lround(255 * std::pow(i / 4095.0, 1 / 2.2)));
+    return t;
+  }();
+  return table;
+}
+
+Rgb sky(const Vec3& d, const Vec3& sun) {
+  const double e = clamp(d.z, 0.0, 1.0);
+  Rgb c{0.78 - 0.43 * e, 0.82 - 0.27 * e, 0.88 - 0.03 * e};
+  if (dot(d, sun) > 0.9990) c = {3.0, 3.0, 2.8};
+  return c;
+}
+
+Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Spot>& lights) {
+  Rgb a = albedo(h.material, w.underground);
+  // 25 cm value-noise texture on two axes chosen by the normal.
+  const bool vertical = std::abs(h.normal.z) < 0.7;
+  const double tex = 0.8 + 0.4 * hash01(ifloor((vertical ? p.z : p.x) * 4), ifloor((vertical ? p.x + p.y : p.y) * 4),
+                                        static_cast<uint64_t>(h.material));
+  double light;
+  if (!w.underground) {
+    light = 0.30 * (0.6 + 0.4 * h.normal.z) + 0.95 * std::max(0.0, dot(h.normal, w.sun_dir));
+  } else {
+    light = 0.01;
+    for (const Spot& s : lights) {
+      const Vec3 l = s.position - p;
+      const double r2 = dot(l, l), along = -dot(l, s.direction);  // along = axis * r
+      // Outside the cone (axis <= cos_half) without the square root, for the
+      // many points a spot does not reach.
+      if (s.cos_half >= 0 && (along <= 0 || along * along <= s.cos_half * s.cos_half * r2)) continue;
+      const double r = std::sqrt(r2);
+      const Vec3 ln = (1.0 / r) * l;
+      const double axis = along / r;
+      if (axis <= s.cos_half) continue;
+      const double cone = std::min(1.0, (axis - s.cos_half) / (1 - s.cos_half) * 3);
+      light += s.power * cone * std::max(0.0, dot(h.normal, ln)) / (r2 + 1.0);
+    }
+  }
+  return {a.r * tex * light, a.g * tex * light, a.b * tex * light};
+}
+
+// What both renderers hold for one frame.
+struct Frame {
+  Frame(const CameraSpec& spec, const Pose& pose, const World& w, const std::vector<Spot>& l, int segment_hint)
+      : k(camera_intrinsics(spec)), world_from_optical(pose), world(w), lights(l),
+        ctx(w.prepare(pose.t, 300, segment_hint)),
+        haze(w.underground ? Rgb{0.02, 0.02, 0.02} : Rgb{0.74, 0.71, 0.64}),
+        gain(spec.gain), noise(spec.noise * spec.gain / 255.0) {}
+
+  // World direction of pixel (u, v) (unit).
+  Vec3 ray(int u, int v) const { return dirs[static_cast<size_t>(v) * k.width + u]; }
+  // Sets dirs from the per-thread optical directions.
+  void aim();
+  // Light reaching the pixel from the hit (or from the sky / a portal).
+  Rgb radiance(bool found, const Hit& hit, const Vec3& d) const {
+    if (!found) return world.underground ? Rgb{2.0, 2.0, 1.9} : sky(d, world.sun_dir);  // daylight through a portal
+    const Rgb c = shade(world, hit, world_from_optical.t + hit.t * d, lights);
+    const double f = std::exp(-world.dust * hit.t);
+    return {c.r * f + haze.r * (1 - f), c.g * f + haze.g * (1 - f), c.b * f + haze.b * (1 - f)};
+  }
+  // Sensor noise (mostly luminance, one draw per pixel, as on a Bayer
+  // sensor after demosaicing), gain and the tone curve.
+  void expose(const Rgb& c, Rng& rng, uint8_t* px) const {
+    const auto& gamma = gamma_table();
+    const double ch[3] = {c.r, c.g, c.b}, n = noise * rng.fast_normal();
+    for (int i = 0; i < 3; ++i) px[i] = gamma[static_cast<size_t>(clamp(ch[i] * gain + n, 0.0, 1.0) * 4095)];
+  }
+
+  Intrinsics k;
+  Pose world_from_optical;
+  const World& world;
+  const std::vector<Spot>& lights;
+  RayContext ctx;
+  Rgb haze;
+  double gain, noise;
+  const Vec3* dirs = nullptr;  // unit pixel directions in the world, row-major
+};
+
+// Unit directions in the optical frame; kept per thread for the last
+// intrinsics seen (rotation keeps the norm).
+const Vec3* optical_rays(const Intrinsics& k) {
+  thread_local std::vector<Vec3> rays;
+  thread_local double key[3] = {0, 0, 0};
+  if (key[0] != k.width * 100000.0 + k.height || key[1] != k.fx || key[2] != k.fy) {
+    rays.resize(static_cast<size_t>(k.width) * k.height);
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u)
+        rays[static_cast<size_t>(v) * k.width + u] = normalized({(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0});
+    key[0] = k.width * 100000.0 + k.height, key[1] = k.fx, key[2] = k.fy;
+  }
+  return rays.data();
+}
+
+void Frame::aim() {
+  const Vec3* optical = optical_rays(k);
+  thread_local std::vector<Vec3> world_dirs;
+  world_dirs.resize(static_cast<size_t>(k.width) * k.height);
+  for (size_t i = 0; i < world_dirs.size(); ++i) world_dirs[i] = world_from_optical.rotate(optical[i]);
+  dirs = world_dirs.data();
+}
+
+// Per pixel, whether any object's bounding sphere can cover it: the
+// pixels outside every object's projected bounds skip the object cast.
+// The bounds are the tangent planes of the sphere through the camera
+// centre, in x and y separately; a sphere reaching behind the image plane
+// marks every pixel.
+void object_mask(const Frame& f, std::vector<uint8_t>* mask) {
+  const Intrinsics& k = f.k;
+  mask->assign(static_cast<size_t>(k.width) * k.height, 0);
+  const Pose optical_from_world = f.world_from_optical.inverse();
+  for (size_t i = 0; i < f.world.object_count(); ++i) {
+    Vec3 cw;
+    double r;
+    f.world.bound_object(i, &cw, &r);
+    r += 0.05;  // margin for rounding at the edge
+    const Vec3 c = optical_from_world.apply(cw);
+    if (c.z - r <= 0.05) {
+      if (c.z + r <= 0) continue;  // wholly behind the camera
+      std::fill(mask->begin(), mask->end(), 1);
+      return;
+    }
+    // Pixel interval [lo, hi] covered along one axis by a circle of radius r
+    // at (a, z) in the plane of that axis and the optical axis.
+    auto span = [&](double a, double focal, double centre, int n, int* lo, int* hi) {
+      const double dist = std::hypot(a, c.z), half = std::asin(std::min(1.0, r / dist)), mid = std::atan2(a, c.z);
+      const double e0 = mid - half, e1 = mid + half;
+      const double p0 = e0 <= -M_PI_2 ? -1e9 : centre + focal * std::tan(e0);
+      const double p1 = e1 >= M_PI_2 ? 1e9 : centre + focal * std::tan(e1);
+      *lo = static_cast<int>(std::max(0.0, std::floor(p0))), *hi = static_cast<int>(std::min(n - 1.0, std::ceil(p1)));
+    };
+    int u0, u1, v0, v1;
+    span(c.x, k.fx, k.cx, k.width, &u0, &u1);
+    span(c.y, k.fy, k.cy, k.height, &v0, &v1);
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u) (*mask)[static_cast<size_t>(v) * k.width + u] = 1;
+  }
+}
+
+// The static-scene hit of one pixel, cast or filled in.
+struct StaticSample {
+  enum State : uint8_t { Unknown, Cast, Filled };
+  State state = Unknown;
+  bool hit = false;
+  Material material = Material::None;
+  double t = 0;
+  Vec3 normal;
+};
+
+// Block refinement over the static scene (see sensors.h).
+class Lattice {
+ public:
+  static constexpr int kBlock = 4;        // pixels per top-level block side
+  static constexpr double kPlaneTol = 0.01;  // relative depth a corner may sit off another's tangent plane
+  static constexpr double kNormalCos = 0.95;  // corners' normals within ~18 deg of each other
+  static constexpr double kGrazing = 0.02;    // |cos| of the ray to a tangent plane below which it is not trusted
+
+  Lattice(const Frame& f, std::vector<StaticSample>* samples) : f_(f), s_(*samples) {
+    s_.assign(static_cast<size_t>(f.k.width) * f.k.height, StaticSample{});
+  }
+
+  int casts() const { return casts_; }
+
+  void run() {
+    const int w = f_.k.width, h = f_.k.height;
+    for (int v0 = 0; v0 < h - 1; v0 += kBlock)
+      for (int u0 = 0; u0 < w - 1; u0 += kBlock) block(u0, v0, std::min(u0 + kBlock, w - 1), std::min(v0 + kBlock, h - 1));
+    if (w == 1 || h == 1)
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) cast(u, v);
+  }
+
+ private:
+  StaticSample& at(int u, int v) { return s_[static_cast<size_t>(v) * f_.k.width + u]; }
+
+  StaticSample& cast(int u, int v) {
+    StaticSample& s = at(u, v);
+    if (s.state == StaticSample::Cast) return s;
+    Hit h;
+    s.state = StaticSample::Cast;
+    ++casts_;
+    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), 400, &h);
+    s.t = h.t, s.normal = h.normal, s.material = h.material;
+    return s;
+  }
+
+  // Corners in the order (u0, v0), (u1, v0), (u0, v1), (u1, v1).
+  void block(int u0, int v0, int u1, int v1) {
+    const int us[4] = {u0, u1, u0, u1}, vs[4] = {v0, v0, v1, v1};
+    const StaticSample* c[4];
+    Vec3 d[4];
+    for (int i = 0; i < 4; ++i) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
+    if (u1 - u0 <= 1 && v1 - v0 <= 1) return;  // no pixel inside
+    if (agree(c, d)) return fill(u0, v0, u1, v1, c, d);
+    const int um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
+    if (u1 - u0 <= 1) return block(u0, v0, u1, vm), block(u0, vm, u1, v1);
+    if (v1 - v0 <= 1) return block(u0, v0, um, v1), block(um, v0, u1, v1);
+    block(u0, v0, um, vm), block(um, v0, u1, vm), block(u0, vm, um, v1), block(um, vm, u1, v1);
+  }
+
+  // Whether the block's pixels may be filled from its corners: all four
+  // miss, or all four hit one material on one smooth surface (each corner
+  // on every other corner's tangent plane within kPlaneTol of its depth).
+  static bool agree(const StaticSample* const c[4], const Vec3 d[4]) {
+    const int hits = c[0]->hit + c[1]->hit + c[2]->hit + c[3]->hit;
+    if (hits == 0) return true;
+    if (hits < 4) return false;
+    for (int i = 0; i < 4; ++i) {
+      if (c[i]->material != c[0]->material) return false;
+      const double own = dot(c[i]->normal, d[i]);
+      for (int j = 0; j < 4; ++j) {
+        if (j == i) continue;
+        if (dot(c[i]->normal, c[j]->normal) < kNormalCos) return false;
+        const double cj = dot(c[i]->normal, d[j]);
+        if (cj > -kGrazing || own > -kGrazing) return false;
+        if (std::abs(c[i]->t * own / cj - c[j]->t) > kPlaneTol * c[j]->t) return false;
+      }
+    }
+    return true;
+  }
+
+  // Pixels of the block not yet known: the bilinear blend of the corners'
+  // tangent-plane depths along each pixel's own ray, and of their normals.
+  void fill(int u0, int v0, int u1, int v1, const StaticSample* const c[4], const Vec3 d[4]) {
+    const bool hit = c[0]->hit;
+    double own[4];
+    for (int i = 0; i < 4; ++i) own[i] = hit ? c[i]->t * dot(c[i]->normal, d[i]) : 0;
+    const double su = 1.0 / std::max(1, u1 - u0), sv = 1.0 / std::max(1, v1 - v0);
+    for (int v = v0; v <= v1; ++v) {
+      const double b = (v - v0) * sv;
+      for (int u = u0; u <= u1; ++u) {
+        StaticSample& s = at(u, v);
+        if (s.state != StaticSample::Unknown) continue;
+        s.state = StaticSample::Filled, s.hit = hit;
+        if (!hit) continue;
+        const double a = (u - u0) * su;
+        const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+        const Vec3 dp = f_.ray(u, v);
+        double t = 0;
+        Vec3 n;
+        for (int i = 0; i < 4; ++i) t += w[i] * own[i] / dot(c[i]->normal, dp), n = n + w[i] * c[i]->normal;
+        s.t = t, s.normal = normalized(n), s.material = c[0]->material;
+      }
+    }
+  }
+
+  const Frame& f_;
+  std::vector<StaticSample>& s_;
+  int casts_ = 0;
+};
+
+}  // namespace
+
+Intrinsics camera_intrinsics(const CameraSpec& spec) {
+  Intrinsics k;
+  k.width = spec.width, k.height = spec.height;
+  k.fx = k.fy = 0.5 * spec.width / std::tan(0.5 * spec.hfov_deg * M_PI / 180);
+  k.cx = 0.5 * (spec.width - 1), k.cy = 0.5 * (spec.height - 1);
+  return k;
+}
+
+void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
+                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb) {
+  Frame f(spec, world_from_optical, world, lights, segment_hint);
+  f.aim();
+  rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
+  for (int v = 0; v < f.k.height; ++v) {
+    for (int u = 0; u < f.k.width; ++u) {
+      const Vec3 d = f.ray(u, v);
+      Hit hit;
+      const bool found = world.raycast(f.ctx, world_from_optical.t, d, 400, &hit);
+      f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
+    }
+  }
+}
+
+void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
+                   const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
+                   int* static_casts) {
+  Frame f(spec, world_from_optical, world, lights, segment_hint);
+  f.aim();
+  rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
+  thread_local std::vector<uint8_t> mask;
+  object_mask(f, &mask);
+  thread_local std::vector<StaticSample> samples;
+  Lattice lattice(f, &samples);
+  lattice.run();
+  if (static_casts) *static_casts = lattice.casts();
+  for (int v = 0; v < f.k.height; ++v) {
+    for (int u = 0; u < f.k.width; ++u) {
+      const size_t i = static_cast<size_t>(v) * f.k.width + u;
+      const StaticSample& s = samples[i];
+      const Vec3 d = f.ray(u, v);
+      Hit hit{s.t, s.normal, s.material};
+      const bool found = (mask[i] && world.cast_objects(f.ctx, world_from_optical.t, d, s.hit ? s.t : 400, &hit)) || s.hit;
+      f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
+    }
+  }
+}
+
+}  // namespace sensvla::sim
