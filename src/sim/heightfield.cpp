@@ -37,13 +37,12 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
     const double tn = std::min({nx_t, ny_t, t1});
     if (visit(ix, iy, t, tn)) return true;
     t = tn;
-    if (nx_t <= ny_t) {
-      ix += sx, nx_t += ddx;
-      if (ix < 0 || ix >= n_x) break;
-    } else {
-      iy += sy, ny_t += ddy;
-      if (iy < 0 || iy >= n_y) break;
-    }
+    // Branch-free step (selects, not jumps): which axis comes next is
+    // data-dependent and mispredicted about half the time on diagonal rays.
+    const bool step_x = nx_t <= ny_t;
+    ix += step_x ? sx : 0, iy += step_x ? 0 : sy;
+    nx_t += step_x ? ddx : 0, ny_t += step_x ? 0 : ddy;
+    if (static_cast<unsigned>(ix) >= static_cast<unsigned>(n_x) || static_cast<unsigned>(iy) >= static_cast<unsigned>(n_y)) break;
   }
   return false;
 }
@@ -52,6 +51,15 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
 bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
   if (d == 0) return o >= lo && o <= hi;
   double a = (lo - o) / d, b = (hi - o) / d;
+  if (a > b) std::swap(a, b);
+  *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
+  return *t0 <= *t1;
+}
+
+// clip() for a grid axis in cell units, [0, hi], with ig = 1 / dg.
+bool clip_cells(double g, double dg, double ig, double hi, double* t0, double* t1) {
+  if (dg == 0) return g >= 0 && g <= hi;
+  double a = -g * ig, b = (hi - g) * ig;
   if (a > b) std::swap(a, b);
   *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
   return *t0 <= *t1;
@@ -122,9 +130,15 @@ Heightfield::CellRay Heightfield::cell_ray(const Vec3& o, const Vec3& d) const {
 
 bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
                            double* t, Vec3* normal) const {
-  const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
+  const float* row = h_.data() + static_cast<size_t>(j) * nx_ + i;
   const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-  if (zmin > std::max(std::max(h00, h10), std::max(h01, h11))) return false;
+  if (zmin > std::max(std::max(row[0], row[1]), std::max(row[nx_], row[nx_ + 1]))) return false;  // passes above
+  return solve_cell(i, j, o, d, r, ta, tb, t, normal);
+}
+
+bool Heightfield::solve_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
+                             double* t, Vec3* normal) const {
+  const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
   // Patch h(u, v) = h00 + a u + b v + e u v with u, v linear in t.
   const double a = h10 - h00, b = h01 - h00, e = h00 - h10 - h01 + h11;
   const double u0 = r.gx - i, v0 = r.gy - j;
@@ -158,14 +172,34 @@ bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, const Cel
   return true;
 }
 
+// Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
+bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
+                           double* t, Vec3* normal) const {
+  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
+  if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
+  const double cx = r.gx - a * kTile, cy = r.gy - b * kTile;
+  const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
+  return dda(cx, cy, r.dgx, r.dgy, r.igx, r.igy, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
+    return hit_cell(a * kTile + i, b * kTile + j, o, d, r, ca, cb, t, normal);
+  });
+}
+
 bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const {
   if (empty()) return false;
-  double t0 = t_min, t1 = t_max;
-  if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
-  // Above the highest vertex nothing can be hit.
-  if (!clip(o.z, d.z, -kInf, max_, &t0, &t1)) return false;
-  // Tiles and super-tiles are 8 and 64 cells: exact binary scalings of the cell ray.
   const CellRay r = cell_ray(o, d);
+  double t0 = t_min, t1 = t_max;
+  // The footprint in cell units, by the inverses the walk needs anyway.
+  if (!clip_cells(r.gx, r.dgx, r.igx, nx_ - 1, &t0, &t1) || !clip_cells(r.gy, r.dgy, r.igy, ny_ - 1, &t0, &t1))
+    return false;
+  // Above the highest vertex nothing can be hit.
+  if (d.z == 0) {
+    if (o.z > max_) return false;
+  } else {
+    const double a = (max_ - o.z) / d.z;
+    (d.z > 0 ? t1 : t0) = d.z > 0 ? std::min(t1, a) : std::max(t0, a);
+    if (t0 > t1) return false;
+  }
+  // Tiles and super-tiles are 8 and 64 cells: exact binary scalings of the cell ray.
   constexpr double kT = 1.0 / kTile, kS = 1.0 / (kTile * kSuper);
   return dda(r.gx * kS, r.gy * kS, r.dgx * kS, r.dgy * kS, r.igx * (kTile * kSuper), r.igy * (kTile * kSuper), t0, t1,
              sx_, sy_, [&](int a, int b, double ta, double tb) {
@@ -178,18 +212,6 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
                             return tile_hit(a * kSuper + i, b * kSuper + j, o, d, r, ca, cb, t, normal);
                           });
              });
-}
-
-// Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
-bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
-                           double* t, Vec3* normal) const {
-  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-  if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
-  const double cx = r.gx - a * kTile, cy = r.gy - b * kTile;
-  const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
-  return dda(cx, cy, r.dgx, r.dgy, r.igx, r.igy, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
-    return hit_cell(a * kTile + i, b * kTile + j, o, d, r, ca, cb, t, normal);
-  });
 }
 
 bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t,

@@ -63,13 +63,17 @@ class Heightfield {
     double gx, gy, dgx, dgy, igx, igy, inv_cell;
   };
   CellRay cell_ray(const Vec3& o, const Vec3& d) const;
-  bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
-                Vec3* normal) const;
+  // The walk's per-cell and per-tile tests are inlined into it; only the
+  // exact patch solve is a call.
+  [[gnu::always_inline]] inline bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
+                                              double tb, double* t, Vec3* normal) const;
+  bool solve_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
+                  Vec3* normal) const;
 
   double x0_ = 0, y0_ = 0, cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
-                Vec3* normal) const;
+  [[gnu::always_inline]] inline bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
+                                              double tb, double* t, Vec3* normal) const;
   int tx_ = 0, ty_ = 0;  // tiles along x and y
   int sx_ = 0, sy_ = 0;  // super-tiles
   std::vector<float> h_;

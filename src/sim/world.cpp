@@ -185,6 +185,8 @@ RayContext World::prepare(const Vec3& origin, double range, int segment_hint) co
   RayContext ctx;
   ctx.origin = origin;
   ctx.nearest.fill(kInf);
+  ctx.slope_max.fill(-kInf);
+  ctx.slope_min.fill(kInf);
   if (underground) ctx.segment = tunnel.locate(origin.x, origin.y, segment_hint);
   for (size_t i = 0; i < object_count(); ++i) {
     Vec3 c;
@@ -203,10 +205,20 @@ RayContext World::prepare(const Vec3& origin, double range, int segment_hint) co
     // |hit - ray origin| >= |centre - origin| - r: r carries the margin for
     // a ray origin that moved during the sweep.
     const double near = std::max(0.0, dist - r);
+    // Every point of the sphere lies within horizontal run [dist - r,
+    // dist + r] and rise [dz - r, dz + r] of the origin.
+    double hi = kInf, lo = -kInf;
+    if (dist > r) {
+      const double top = c.z + r - origin.z, bottom = c.z - r - origin.z;
+      hi = top / (top > 0 ? dist - r : dist + r);
+      lo = bottom / (bottom < 0 ? dist - r : dist + r);
+    }
     for (int b = b0; b <= b1; ++b) {
       const int k = (b + 2 * RayContext::kBins) % RayContext::kBins;
       ctx.bins[k].push_back(static_cast<uint16_t>(i));
       ctx.nearest[k] = std::min(ctx.nearest[k], near);
+      ctx.slope_max[k] = std::max(ctx.slope_max[k], hi);
+      ctx.slope_min[k] = std::min(ctx.slope_min[k], lo);
     }
   }
   for (auto& bin : ctx.bins) {  // a wrapped range may register an object twice
@@ -250,6 +262,8 @@ bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, do
   const int bin = azimuth_bin(fast_atan2(d.y, d.x));
   const double near = ctx.nearest[bin];
   if (t_max * t_max * dot(d, d) < near * near) return false;  // every object of the bin lies beyond t_max
+  const double run = std::sqrt(d.x * d.x + d.y * d.y);
+  if (d.z > ctx.slope_max[bin] * run || d.z < ctx.slope_min[bin] * run) return false;  // above or below them all
   for (uint16_t i : ctx.bins[bin]) {
     if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
   }

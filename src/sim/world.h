@@ -120,6 +120,10 @@ struct RayContext {
   // Per bin, a lower bound of the distance from the origin to any of its
   // objects (m): a ray whose static hit is nearer skips the bin's objects.
   std::array<double, kBins> nearest;
+  // Per bin, bounds on the slope (rise over horizontal run, from the
+  // origin) of every point of its objects: a ray steeper than the highest
+  // or shallower than the lowest skips them (the lidar's upper beams).
+  std::array<double, kBins> slope_max, slope_min;
 };
 
 struct World {
