@@ -101,9 +101,10 @@ struct Frame {
   // Sensor noise (mostly luminance, one draw per pixel, as on a Bayer
   // sensor after demosaicing), gain and the tone curve.
   void expose(const Rgb& c, Rng& rng, uint8_t* px) const {
-    const auto& gamma = gamma_table();
     const double ch[3] = {c.r, c.g, c.b}, n = noise * rng.fast_normal();
-    for (int i = 0; i < 3; ++i) px[i] = gamma[static_cast<size_t>(clamp(ch[i] * gain + n, 0.0, 1.0) * 4095)];
+    // min/max (not clamp()) compile to branch-free minsd/maxsd, and an int
+    // index converts in one instruction where size_t needs a sequence.
+    for (int i = 0; i < 3; ++i) px[i] = gamma[static_cast<int>(std::min(std::max(ch[i] * gain + n, 0.0), 1.0) * 4095)];
   }
 
   Intrinsics k;
@@ -113,6 +114,7 @@ struct Frame {
   RayContext ctx;
   Rgb haze;
   double gain, noise;
+  const uint8_t* gamma = gamma_table().data();
   const Vec3* dirs = nullptr;  // unit pixel directions in the world, row-major
 };
 

@@ -164,7 +164,14 @@ SequenceRun::SequenceRun(const SimOptions& o, int index, const std::string& path
         Rng rng(o.seed, index, "style");
         return OperatorStyle::draw(rng);
       }(), Rng(o.seed, index, "operator")),
-      recorder_(path, io::WriterOptions{}),
+      recorder_(path, [] {
+        // zstd's fast mode: on the simulator's data (half of it the BEV
+        // labels) level -3 compresses 2.2x faster than level 1 for a file
+        // ~6 % larger (docs/sim.md).
+        io::WriterOptions w;
+        w.zstd_level = -3;
+        return w;
+      }()),
       ring_(kRing) {
   result_.index = index, result_.path = path, result_.scenario = scenario_name(scene_.scenario);
   // Recording start: a whole second in 2020-2029 from the seed, never the wall clock.
