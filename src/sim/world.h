@@ -103,6 +103,10 @@ class Tunnel {
   bool inside(double x, double y, int hint, double margin = 0) const;
 
   bool raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
+  // The same walk solving walls, floor and arch in every segment crossed
+  // (raycast() skips them where the ray passes straight through): the
+  // reference the tests hold raycast() to.
+  bool raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
 
  private:
   bool raycast_branch(const TunnelBranch& b, const Vec3& o, const Vec3& d, double t_in, double t_max, Hit* hit) const;

@@ -155,6 +155,42 @@ TEST(SimRaycast, StraightTunnelWallsFloorAndArch) {
   EXPECT_FALSE(t.raycast({20, 0, 1}, {1, 0, 0}, 0, 500, &h));
 }
 
+// The tunnel walk that skips segments a ray passes straight through
+// against solving every segment, on generated tunnels (curves, width
+// steps at the joints, side galleries): the same hits, the same surfaces.
+TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
+  int hits = 0, rays = 0;
+  for (uint64_t seed : {3, 4, 5}) {
+    Rng rng(seed);
+    const Scene scene = make_tunnel_scene(rng, 60);
+    const Tunnel& tunnel = scene.world.tunnel;
+    Rng ray_rng(seed + 10);
+    for (int k = 0; k < 20000; ++k) {
+      double x, y, tx, ty;
+      tunnel.at_arclength(ray_rng.uniform(2, tunnel.length() - 2), &x, &y, &tx, &ty);
+      const int seg = tunnel.locate(x, y, 0);
+      if (seg < 0) continue;
+      const double u = ray_rng.uniform(-2.3, 2.3);
+      const Vec3 o{x - ty * u, y + tx * u, ray_rng.uniform(0.3, 4.0)};
+      const double az = ray_rng.uniform(-M_PI, M_PI), el = ray_rng.uniform(-0.6, 0.6);
+      const Vec3 d{std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+      const int at = tunnel.locate(o.x, o.y, seg);
+      if (at < 0) continue;
+      Hit a, b;
+      const bool ha = tunnel.raycast(o, d, at, 150, &a), hb = tunnel.raycast_reference(o, d, at, 150, &b);
+      ++rays;
+      ASSERT_EQ(ha, hb) << "seed " << seed << " ray " << k;
+      if (!ha) continue;
+      ++hits;
+      ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << "seed " << seed << " ray " << k;
+      ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << "seed " << seed << " ray " << k;
+      ASSERT_EQ(a.material, b.material);
+    }
+  }
+  EXPECT_GT(rays, 50000);
+  EXPECT_GT(hits, rays * 9 / 10);
+}
+
 TEST(SimRaycast, CulledPathEqualsTestingEveryObject) {
   for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
     Rng rng(5);
