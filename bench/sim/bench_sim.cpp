@@ -92,44 +92,31 @@ nlohmann::json camera_reference(bool print) {
     Rng rng(7);
     const Scene scene = make_scene(sc, rng, 60);
     const World& w = scene.world;
-    CameraSpec spec = demo_preset().camera_front;
-    spec.noise = 0;
-    std::vector<Spot> lights;
-    if (w.underground) lights.push_back({{scene.start_x, scene.start_y, 3.1}, {std::cos(scene.start_yaw), std::sin(scene.start_yaw), -0.15}, std::cos(0.75), 12});
-    double t_fast = 0, t_exact = 0, diff = 0, casts = 0;
-    long pixels = 0, off = 0;
+    double t_fast = 0, t_exact = 0, diff = 0, off = 0, casts = 0, pixels = 0;
     std::vector<uint8_t> a, b;
-    for (int k = 0; k < 8; ++k) {
-      const double yaw = scene.start_yaw + (w.underground ? (k % 2) * M_PI + 0.05 * k : k * M_PI / 4);
-      const Pose base{rot_z(yaw), {scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y)}};
-      const Pose cam = base * camera_mount_pose(spec.mount);
-      for (auto& l : lights) l.direction = normalized({std::cos(yaw), std::sin(yaw), -0.15});
+    for (const CameraView& v : camera_check_views(w, scene.start_x, scene.start_y, scene.start_yaw)) {
       constexpr int kReps = 5;
       int n_cast = 0;
       Rng r1(1), r2(1);
       double t0 = thread_cpu();
-      for (int i = 0; i < kReps; ++i) render_camera(spec, cam, w, lights, 0, r1, &a, &n_cast);
+      for (int i = 0; i < kReps; ++i) render_camera(v.spec, v.world_from_optical, w, v.lights, 0, r1, &a, &n_cast);
       t_fast += thread_cpu() - t0;
       t0 = thread_cpu();
-      for (int i = 0; i < kReps; ++i) render_camera_exact(spec, cam, w, lights, 0, r2, &b);
+      for (int i = 0; i < kReps; ++i) render_camera_exact(v.spec, v.world_from_optical, w, v.lights, 0, r2, &b);
       t_exact += thread_cpu() - t0;
-      casts += n_cast;
-      for (size_t i = 0; i < a.size(); i += 3) {
-        int m = 0;
-        for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(a[i + c]) - int(b[i + c])));
-        diff += m, off += m > 8, ++pixels;
-      }
+      const ImageDifference d = image_difference(a, b, 8);
+      casts += n_cast, diff += d.mean / 8, off += d.share_above / 8, pixels += a.size() / 3.0;
     }
     const double frames = 8 * 5;
     nlohmann::json j = {{"scene", scenario_name(sc)}, {"lattice_us_per_frame", 1e6 * t_fast / frames},
                         {"exact_us_per_frame", 1e6 * t_exact / frames}, {"speedup", t_exact / t_fast},
-                        {"cast_share", casts / pixels}, {"mean_abs_diff", diff / pixels},
-                        {"share_off_by_more_than_8", double(off) / pixels}};
+                        {"cast_share", casts / pixels}, {"mean_abs_diff", diff},
+                        {"share_off_by_more_than_8", off}};
     if (print)
       std::printf("camera %-8s (demo front, 8 headings): lattice %6.0f us/frame, exact per-pixel reference %6.0f us/frame (%.2fx); "
                   "%.1f%% of pixels cast; |lattice - exact| mean %.2f levels, %.2f%% of pixels off by > 8\n",
                   scenario_name(sc), 1e6 * t_fast / frames, 1e6 * t_exact / frames, t_exact / t_fast,
-                  100 * casts / pixels, diff / pixels, 100.0 * off / pixels);
+                  100 * casts / pixels, diff, 100.0 * off);
     out.push_back(j);
   }
   return out;

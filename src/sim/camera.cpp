@@ -339,4 +339,34 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   }
 }
 
+std::vector<CameraView> camera_check_views(const World& w, double start_x, double start_y, double start_yaw) {
+  std::vector<CameraView> views;
+  for (int k = 0; k < 8; ++k) {
+    CameraView v;
+    v.spec = demo_preset().camera_front;
+    v.spec.noise = 0;
+    const double yaw = start_yaw + (w.underground ? (k % 2) * M_PI + 0.05 * k : k * M_PI / 4);
+    const Pose base{rot_z(yaw), {start_x, start_y, w.surface_height(start_x, start_y)}};
+    v.world_from_optical = base * camera_mount_pose(v.spec.mount);
+    if (w.underground) v.lights.push_back({base.apply({0, 0, 3.1}), base.rotate(normalized({1, 0, -0.15})), std::cos(0.75), 12});
+    views.push_back(v);
+  }
+  return views;
+}
+
+ImageDifference image_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b, int threshold) {
+  ImageDifference r;
+  const size_t pixels = std::min(a.size(), b.size()) / 3;
+  if (pixels == 0) return r;
+  long above = 0;
+  double sum = 0;
+  for (size_t i = 0; i < 3 * pixels; i += 3) {
+    int m = 0;
+    for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(a[i + c]) - int(b[i + c])));
+    sum += m, above += m > threshold;
+  }
+  r.mean = sum / pixels, r.share_above = double(above) / pixels;
+  return r;
+}
+
 }  // namespace sensvla::sim

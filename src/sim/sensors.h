@@ -72,6 +72,25 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
 void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
                          const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb);
 
+// How two RGB images of one size differ, per pixel by the largest channel
+// difference: its mean (8-bit levels) and the share of pixels above
+// `threshold` (how the lattice renderer is held to the exact one).
+struct ImageDifference {
+  double mean = 0, share_above = 0;
+};
+ImageDifference image_difference(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b, int threshold);
+
+// Eight views of the demo front camera (noise off) from a scene's start:
+// headings 45 deg apart on a loading site, forward and back along a tunnel
+// (with a headlight). The bench and the tests compare the two renderers on
+// them, so their figures are of the same frames.
+struct CameraView {
+  CameraSpec spec;
+  Pose world_from_optical;
+  std::vector<Spot> lights;
+};
+std::vector<CameraView> camera_check_views(const World& world, double start_x, double start_y, double start_yaw);
+
 struct ImuBias {
   Vec3 accel, gyro;
   static ImuBias draw(const ImuSpec& spec, Rng& rng);

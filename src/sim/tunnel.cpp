@@ -108,6 +108,14 @@ bool Tunnel::inside(double x, double y, int hint, double margin) const {
 }
 
 bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const {
+  return walk(o, d, segment, t_max, true, hit);
+}
+
+bool Tunnel::raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const {
+  return walk(o, d, segment, t_max, false, hit);
+}
+
+bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool pass_through, Hit* hit) const {
   int i = segment;
   double t_cur = 0;
   const int n = static_cast<int>(segments_.size());
@@ -132,7 +140,7 @@ bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hi
     // height - arch u^2) is convex, so a ray inside it where it entered the
     // segment and where it leaves through a mitre is inside in between, and
     // the walls, floor and arch need not be solved (one division, not five).
-    {
+    if (pass_through) {
       double t_exit = kInf;
       int next = 0;
       if (dm_end > 1e-12) t_exit = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end, next = 1;
@@ -167,77 +175,6 @@ bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hi
       }
       if (tc > t_cur && tc < best) best = tc, what = 3;
     }
-    if (dm_end > 1e-12) {
-      const double te = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end;
-      if (te < best) best = te, what = 4;
-    }
-    if (dm_start < -1e-12) {
-      const double ts = ((g.ax - o.x) * g.max_ + (g.ay - o.y) * g.may) / dm_start;
-      if (ts < best) best = ts, what = 5;
-    }
-    if (best > t_max) return false;
-    if (what == 4 || what == 5) {
-      t_cur = std::max(t_cur, best);
-      i += what == 4 ? 1 : -1;
-      continue;  // past either end: out through the portal
-    }
-    const double nx = -g.ey, ny = g.ex;  // left normal
-    if (what == 1) {
-      if (g.branch >= 0) {
-        const TunnelBranch& b = branches_[g.branch];
-        const double sh = g.s_start + s0 + ds * best, zh = o.z + d.z * best;
-        if (b.side == side && sh > b.s0 && sh < b.s1 && zh < b.height) return raycast_branch(b, o, d, best, t_max, hit);
-      }
-      *hit = {best, {-side * nx, -side * ny, 0}, Material::Wall};
-    } else if (what == 2) {
-      *hit = {best, {0, 0, 1}, Material::Ground};
-    } else {
-      const double u = u0 + du * best;
-      *hit = {best, normalized({-2 * g.arch * u * nx, -2 * g.arch * u * ny, -1}), Material::Wall};
-    }
-    return true;
-  }
-  return false;
-}
-
-bool Tunnel::raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const {
-  int i = segment;
-  double t_cur = 0;
-  const int n = static_cast<int>(segments_.size());
-  // The floor is z = 0 in every segment: one division per ray, not per segment.
-  const double t_floor = d.z < 0 ? -o.z / d.z : kInf;
-  for (int guard = 0; i >= 0 && i < n && guard < 4 * n; ++guard) {
-    const TunnelSegment& g = segments_[i];
-    const double px = o.x - g.ax, py = o.y - g.ay;
-    const double u0 = -px * g.ey + py * g.ex, du = -d.x * g.ey + d.y * g.ex;
-    const double s0 = px * g.ex + py * g.ey, ds = d.x * g.ex + d.y * g.ey;
-    const double w = g.half_width;
-    const double u_cur = u0 + du * t_cur, z_cur = o.z + d.z * t_cur;
-    // Entered through a joint into a narrower or lower segment: the step face.
-    if (std::abs(u_cur) >= w || z_cur >= g.height - g.arch * u_cur * u_cur) {
-      if (t_cur > t_max) return false;
-      *hit = {t_cur, normalized({-g.ex * (ds > 0 ? 1 : -1), -g.ey * (ds > 0 ? 1 : -1), 0}), Material::Wall};
-      return true;
-    }
-    double best = kInf;
-    int what = 0;  // 1 wall, 2 floor, 3 ceiling, 4 next segment, 5 previous segment
-    int side = 0;
-    if (du > 1e-12) best = (w - u0) / du, what = 1, side = 1;
-    if (du < -1e-12) best = (-w - u0) / du, what = 1, side = -1;
-    if (t_floor < best) best = t_floor, what = 2;
-    {
-      const double A = g.arch * du * du, B = d.z + 2 * g.arch * u0 * du, C = o.z - g.height + g.arch * u0 * u0;
-      double tc = kInf;
-      if (A < 1e-14) {
-        if (B > 0) tc = -C / B;
-      } else {
-        const double disc = B * B - 4 * A * C;
-        if (disc >= 0) tc = (-B + std::sqrt(disc)) / (2 * A);
-      }
-      if (tc > t_cur && tc < best) best = tc, what = 3;
-    }
-    const double bx = g.ax + g.ex * g.length, by = g.ay + g.ey * g.length;
-    const double dm_end = d.x * g.mbx + d.y * g.mby, dm_start = d.x * g.max_ + d.y * g.may;
     if (dm_end > 1e-12) {
       const double te = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end;
       if (te < best) best = te, what = 4;

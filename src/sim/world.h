@@ -105,10 +105,11 @@ class Tunnel {
   bool raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
   // The same walk solving walls, floor and arch in every segment crossed
   // (raycast() skips them where the ray passes straight through): the
-  // reference the tests hold raycast() to.
+  // reference the tests hold that shortcut to.
   bool raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
 
  private:
+  bool walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool pass_through, Hit* hit) const;
   bool raycast_branch(const TunnelBranch& b, const Vec3& o, const Vec3& d, double t_in, double t_max, Hit* hit) const;
   std::vector<TunnelSegment> segments_;
   std::vector<TunnelBranch> branches_;

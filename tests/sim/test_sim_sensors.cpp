@@ -59,32 +59,19 @@ TEST(SimCamera, LatticeRenderMatchesTheExactRender) {
   for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
     Rng scene_rng(7);
     const Scene scene = make_scene(sc, scene_rng, 60);
-    const World& w = scene.world;
-    CameraSpec spec = demo_preset().camera_front;
-    spec.noise = 0;
-    double diff = 0, casts = 0;
-    long pixels = 0, off = 0;
-    for (int k = 0; k < 8; ++k) {
-      const double yaw = scene.start_yaw + (w.underground ? (k % 2) * M_PI + 0.05 * k : k * M_PI / 4);
-      const Pose base{rot_z(yaw), {scene.start_x, scene.start_y, w.surface_height(scene.start_x, scene.start_y)}};
-      const Pose cam = base * camera_mount_pose(spec.mount);
-      std::vector<Spot> lights;
-      if (w.underground) lights.push_back({base.apply({0, 0, 3.1}), base.rotate(normalized({1, 0, -0.15})), std::cos(0.75), 12});
+    double diff = 0, off = 0, casts = 0, pixels = 0;
+    for (const CameraView& v : camera_check_views(scene.world, scene.start_x, scene.start_y, scene.start_yaw)) {
       std::vector<uint8_t> fast, exact;
       Rng r1(3), r2(3);
       int n_cast = 0;
-      render_camera(spec, cam, w, lights, 0, r1, &fast, &n_cast);
-      render_camera_exact(spec, cam, w, lights, 0, r2, &exact);
+      render_camera(v.spec, v.world_from_optical, scene.world, v.lights, 0, r1, &fast, &n_cast);
+      render_camera_exact(v.spec, v.world_from_optical, scene.world, v.lights, 0, r2, &exact);
       ASSERT_EQ(fast.size(), exact.size());
-      casts += n_cast;
-      for (size_t i = 0; i < fast.size(); i += 3) {
-        int m = 0;
-        for (int c = 0; c < 3; ++c) m = std::max(m, std::abs(int(fast[i + c]) - int(exact[i + c])));
-        diff += m, off += m > 8, ++pixels;
-      }
+      const ImageDifference d = image_difference(fast, exact, 8);
+      casts += n_cast, diff += d.mean, off += d.share_above, pixels += fast.size() / 3.0;
     }
-    EXPECT_LT(diff / pixels, 0.4) << scenario_name(sc);
-    EXPECT_LT(double(off) / pixels, 0.01) << scenario_name(sc);
+    EXPECT_LT(diff / 8, 0.4) << scenario_name(sc);  // means over the eight headings
+    EXPECT_LT(off / 8, 0.01) << scenario_name(sc);
     EXPECT_LT(casts / pixels, 0.4) << scenario_name(sc);
   }
 }
