@@ -232,13 +232,16 @@ bool World::raycast_static(const Vec3& o, const Vec3& d, double t_max, int segme
   bool found = false;
   double t;
   Vec3 n;
-  if (!terrain.empty() && terrain.raycast(o, d, 0, t_max, &t, &n)) {
-    *hit = {t, n, Material::Ground}, t_max = t, found = true;
-  }
+  // The pile first: it is small and near the machine, so a ray that meets
+  // it stops the longer terrain walk there. On a tie the pile wins (its
+  // bare-ground cells resample the terrain at its finer cell size).
   if (!pile.empty() && pile.raycast(o, d, 0, t_max, &t, &n)) {
     const Vec3 p = o + t * d;
     *hit = {t, n, pile_material(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
     t_max = t, found = true;
+  }
+  if (!terrain.empty() && terrain.raycast(o, d, 0, t_max, &t, &n) && (!found || t < t_max)) {
+    *hit = {t, n, Material::Ground}, t_max = t, found = true;
   }
   if (underground && segment >= 0) {
     Hit h;

@@ -191,6 +191,36 @@ TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
   EXPECT_GT(hits, rays * 9 / 10);
 }
 
+// The static cast (pile first, then the terrain up to the pile's hit) is
+// the nearer of the two surfaces' own full casts, the pile on a tie.
+TEST(SimRaycast, StaticCastIsTheNearerOfTerrainAndPile) {
+  Rng rng(8);
+  const Scene scene = make_loading_scene(rng);
+  const World& w = scene.world;
+  const RayContext ctx = w.prepare({scene.site.pile_x, scene.site.pile_y, 0}, 80, 0);
+  Rng ray_rng(9);
+  int pile_hits = 0, terrain_hits = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const double r = ray_rng.uniform(4, 30), a = ray_rng.uniform(-M_PI, M_PI);
+    const double x = scene.site.pile_x + r * std::cos(a), y = scene.site.pile_y + r * std::sin(a);
+    const Vec3 o{x, y, w.surface_height(x, y) + ray_rng.uniform(1.5, 4.0)};
+    const double az = ray_rng.uniform(-M_PI, M_PI), el = ray_rng.uniform(-0.5, 0.2);
+    const Vec3 d{std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+    double tt = 0, tp = 0;
+    Vec3 nt, np;
+    const bool ht = w.terrain.raycast(o, d, 0, 80, &tt, &nt), hp = w.pile.raycast(o, d, 0, 80, &tp, &np);
+    Hit h;
+    const bool found = w.cast_static(ctx, o, d, 80, &h);
+    ASSERT_EQ(found, ht || hp) << k;
+    if (!found) continue;
+    const bool pile_wins = hp && (!ht || tp <= tt);
+    ASSERT_EQ(h.t, pile_wins ? tp : tt) << k;
+    pile_hits += pile_wins, terrain_hits += !pile_wins;
+  }
+  EXPECT_GT(pile_hits, 2000);
+  EXPECT_GT(terrain_hits, 2000);
+}
+
 TEST(SimRaycast, CulledPathEqualsTestingEveryObject) {
   for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
     Rng rng(5);
