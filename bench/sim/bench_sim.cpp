@@ -4,7 +4,8 @@
 // recording = CDR encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
 // (World::raycast_all), in rays per second.
-//   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--json]
+//   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--repeat N] [--json]
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <cstdio>
@@ -32,15 +33,24 @@ double thread_cpu() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-nlohmann::json run_one(const std::string& preset, const std::string& scenario, double duration, bool print) {
+// One sequence, `repeat` times; the run with the least CPU time is
+// reported (the VM's speed swings with its neighbours, and a run can only
+// be slowed by them), with the spread of all runs.
+nlohmann::json run_one(const std::string& preset, const std::string& scenario, double duration, int repeat, bool print) {
   SimOptions o;
   o.preset = preset_by_name(preset);
   o.scenario = scenario, o.duration_s = duration, o.seed = 1;
   const std::string path = (std::filesystem::temp_directory_path() / ("bench_sim_" + preset + ".mcap")).string();
-  const double t0 = now(), c0 = thread_cpu();
-  SequenceResult r = simulate_sequence(o, 0, path);
-  const double wall = now() - t0, cpu = thread_cpu() - c0;
-  std::filesystem::remove(path);
+  SequenceResult r;
+  double wall = 0, cpu = 0, slowest = 0;
+  for (int k = 0; k < repeat; ++k) {
+    const double t0 = now(), c0 = thread_cpu();
+    SequenceResult run = simulate_sequence(o, 0, path);
+    const double run_wall = now() - t0, run_cpu = thread_cpu() - c0;
+    std::filesystem::remove(path);
+    slowest = std::max(slowest, run_cpu);
+    if (k == 0 || run_cpu < cpu) r = run, wall = run_wall, cpu = run_cpu;
+  }
   const StageTimes& s = r.times;
   const double other = cpu - s.world - s.lidar - s.cameras - s.bev - s.recording;  // scene generation, setup
   if (print) {
@@ -49,10 +59,12 @@ nlohmann::json run_one(const std::string& preset, const std::string& scenario, d
                 preset.c_str(), scenario.c_str(), duration, wall, cpu, duration / cpu, duration / wall, 1e3 * s.world / duration,
                 1e3 * s.lidar / duration, 1e3 * s.cameras / duration, 1e3 * s.bev / duration,
                 1e3 * s.recording / duration, 1e3 * other / duration, r.bytes / 1e6 / duration);
+    if (repeat > 1) std::printf("       (fastest of %d runs; slowest %.2fx)\n", repeat, duration / slowest);
   }
   return {{"preset", preset}, {"scenario", scenario}, {"sim_s", duration}, {"wall_s", wall},
           {"cpu_s", cpu}, {"realtime_factor_cpu", duration / cpu}, {"realtime_factor_wall", duration / wall}, {"world_s", s.world}, {"lidar_s", s.lidar},
-          {"cameras_s", s.cameras}, {"bev_s", s.bev}, {"recording_s", s.recording}, {"bytes", r.bytes}};
+          {"cameras_s", s.cameras}, {"bev_s", s.bev}, {"recording_s", s.recording}, {"bytes", r.bytes},
+          {"runs", repeat}, {"slowest_realtime_factor_cpu", duration / slowest}};
 }
 
 // Rays per second of the culled path and of the test-every-object reference.
@@ -127,14 +139,16 @@ nlohmann::json camera_reference(bool print) {
 int main(int argc, char** argv) {
   double duration = 60, paper_duration = 10;
   bool json = false;
+  int repeat = 1;
   std::string only = "all";  // --preset: run one preset's two scenarios (profiling)
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--duration") && i + 1 < argc) duration = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--paper-duration") && i + 1 < argc) paper_duration = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--preset") && i + 1 < argc) only = argv[++i];
+    else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--json")) json = true;
     else {
-      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--json]\n");
+      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--repeat N] [--json]\n");
       return 2;
     }
   }
@@ -145,9 +159,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (const char* sc : {"loading", "driving"})
-    if (only != "paper") doc["runs"].push_back(run_one("demo", sc, duration, !json));
+    if (only != "paper") doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
   for (const char* sc : {"loading", "driving"})
-    if (only != "demo") doc["runs"].push_back(run_one("paper", sc, paper_duration, !json));
+    if (only != "demo") doc["runs"].push_back(run_one("paper", sc, paper_duration, repeat, !json));
   doc["rays"] = ray_reference(!json);
   doc["cameras"] = camera_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());
