@@ -79,10 +79,28 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Spot>& 
   return {a.r * tex * light, a.g * tex * light, a.b * tex * light};
 }
 
+}  // namespace
+
+bool spot_behind_camera(const Spot& s, const Pose& world_from_optical) {
+  const Vec3 axis = world_from_optical.R.column(2);
+  if (dot(axis, s.position - world_from_optical.t) > 0 || s.cos_half <= 0) return false;
+  const double angle = std::acos(clamp(dot(axis, s.direction), -1.0, 1.0));
+  return angle >= M_PI_2 + std::acos(s.cos_half);
+}
+
+namespace {
+
+std::vector<Spot> spots_in_view(const std::vector<Spot>& lights, const Pose& world_from_optical) {
+  std::vector<Spot> out;
+  for (const Spot& s : lights)
+    if (!spot_behind_camera(s, world_from_optical)) out.push_back(s);
+  return out;
+}
+
 // What both renderers hold for one frame.
 struct Frame {
   Frame(const CameraSpec& spec, const Pose& pose, const World& w, const std::vector<Spot>& l, int segment_hint)
-      : k(camera_intrinsics(spec)), world_from_optical(pose), world(w), lights(l),
+      : k(camera_intrinsics(spec)), world_from_optical(pose), world(w), lights(spots_in_view(l, pose)),
         ctx(w.prepare(pose.t, 300, segment_hint)),
         haze(w.underground ? Rgb{0.02, 0.02, 0.02} : Rgb{0.74, 0.71, 0.64}),
         gain(spec.gain), noise(spec.noise * spec.gain / 255.0) {}
@@ -110,7 +128,7 @@ struct Frame {
   Intrinsics k;
   Pose world_from_optical;
   const World& world;
-  const std::vector<Spot>& lights;
+  std::vector<Spot> lights;  // those that can light what this camera sees
   RayContext ctx;
   Rgb haze;
   double gain, noise;

@@ -54,6 +54,13 @@ struct Spot {
   double power = 60;         // irradiance at 1 m on axis (relative units)
 };
 
+// Whether a spot can light nothing the camera sees: every visible point is
+// in front of the image plane, and the whole cone lies behind it when its
+// apex does and its axis is at least 90 deg + its half-angle from the
+// optical axis (the front camera and the reversing lights, the rear camera
+// and the headlights). Both renderers leave such spots out.
+bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
+
 // Renders (height, width, 3) 8-bit RGB into *rgb (camera.cpp). Objects
 // (boxes, spheres, cylinders) are ray cast at every pixel. The static scene
 // (terrain, pile, tunnel) is cast exactly on a lattice of 4 x 4 pixel blocks

@@ -76,6 +76,39 @@ TEST(SimCamera, LatticeRenderMatchesTheExactRender) {
   }
 }
 
+// A spot left out as behind the camera must light no point in front of
+// the image plane: random cameras and spots, and for each culled spot
+// random points in front of the camera all outside its cone. The
+// machine's reversing lights are culled for the front camera.
+TEST(SimCamera, SpotsBehindTheCameraLightNothingInView) {
+  Rng rng(21);
+  int culled = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const Pose cam{rot_ypr(rng.uniform(-M_PI, M_PI), rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3)),
+                   {rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(0, 4)}};
+    const Vec3 dir = normalized({rng.normal(), rng.normal(), rng.normal()});
+    const Spot s{cam.apply({rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(-4, 1)}), dir, std::cos(rng.uniform(0.2, 1.2)), 1};
+    if (!spot_behind_camera(s, cam)) continue;
+    ++culled;
+    for (int k = 0; k < 200; ++k) {
+      const Vec3 p = cam.apply({rng.uniform(-30, 30), rng.uniform(-30, 30), rng.uniform(1e-3, 60)});  // optical z > 0
+      const Vec3 l = normalized(p - s.position);
+      ASSERT_LE(dot(l, s.direction), s.cos_half) << trial;
+    }
+  }
+  EXPECT_GT(culled, 200);
+  // The rear reversing light (at the counterweight, aimed back and down) and the front camera.
+  const Pose base{rot_z(0.3), {2, 1, 0}};
+  const Pose front = base * camera_mount_pose(demo_preset().camera_front.mount);
+  const Pose rear = base * camera_mount_pose(demo_preset().camera_rear.mount);
+  const Spot reversing{base.apply({-3.3, 0.8, 2.2}), base.rotate(normalized({-1, 0, -0.2})), std::cos(0.6), 2.5};
+  const Spot headlight{base.apply({0.0, 0.8, 3.1}), base.rotate(normalized({1, 0, -0.15})), std::cos(0.75), 12};
+  EXPECT_TRUE(spot_behind_camera(reversing, front));
+  EXPECT_FALSE(spot_behind_camera(headlight, front));
+  EXPECT_TRUE(spot_behind_camera(headlight, rear));
+  EXPECT_FALSE(spot_behind_camera(reversing, rear));
+}
+
 // The sensor-noise normal (ziggurat) against N(0, 1): moments, the share
 // beyond 1, 2 and 3 sigma, and tails beyond the 3.44 sigma of its base layer.
 TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
