@@ -267,11 +267,12 @@ class Lattice {
     for (int i = 0; i < 4; ++i) {
       if (c[i]->material != c[0]->material) return false;
       const double own = dot(c[i]->normal, d[i]);
+      if (own > -kGrazing) return false;
       for (int j = 0; j < 4; ++j) {
         if (j == i) continue;
         if (dot(c[i]->normal, c[j]->normal) < kNormalCos) return false;
         const double cj = dot(c[i]->normal, d[j]);
-        if (cj > -kGrazing || own > -kGrazing) return false;
+        if (cj > -kGrazing) return false;
         if (std::abs(c[i]->t * own / cj - c[j]->t) > kPlaneTol * c[j]->t) return false;
       }
     }

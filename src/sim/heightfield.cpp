@@ -37,12 +37,13 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
     const double tn = std::min({nx_t, ny_t, t1});
     if (visit(ix, iy, t, tn)) return true;
     t = tn;
-    // Branch-free step (selects, not jumps): which axis comes next is
-    // data-dependent and mispredicted about half the time on diagonal rays.
-    const bool step_x = nx_t <= ny_t;
-    ix += step_x ? sx : 0, iy += step_x ? 0 : sy;
-    nx_t += step_x ? ddx : 0, ny_t += step_x ? 0 : ddy;
-    if (static_cast<unsigned>(ix) >= static_cast<unsigned>(n_x) || static_cast<unsigned>(iy) >= static_cast<unsigned>(n_y)) break;
+    if (nx_t <= ny_t) {
+      ix += sx, nx_t += ddx;
+      if (ix < 0 || ix >= n_x) break;
+    } else {
+      iy += sy, ny_t += ddy;
+      if (iy < 0 || iy >= n_y) break;
+    }
   }
   return false;
 }

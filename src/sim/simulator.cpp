@@ -167,7 +167,7 @@ SequenceRun::SequenceRun(const SimOptions& o, int index, const std::string& path
       recorder_(path, [] {
         // zstd's fast mode: on the simulator's data (half of it the BEV
         // labels) level -3 compresses 2.2x faster than level 1 for a file
-        // ~6 % larger (docs/sim.md).
+        // ~9 % larger (docs/sim.md).
         io::WriterOptions w;
         w.zstd_level = -3;
         return w;
