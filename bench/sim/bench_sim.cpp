@@ -4,7 +4,7 @@
 // recording = CDR encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
 // (World::raycast_all), in rays per second.
-//   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--repeat N] [--json]
+//   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -140,15 +140,17 @@ int main(int argc, char** argv) {
   double duration = 60, paper_duration = 10;
   bool json = false;
   int repeat = 1;
-  std::string only = "all";  // --preset: run one preset's two scenarios (profiling)
+  std::string only = "all";        // --preset: run one preset's two scenarios (profiling)
+  std::string only_scenario = "all";  // --scenario: one scenario of each preset run
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--duration") && i + 1 < argc) duration = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--paper-duration") && i + 1 < argc) paper_duration = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--preset") && i + 1 < argc) only = argv[++i];
+    else if (!std::strcmp(argv[i], "--scenario") && i + 1 < argc) only_scenario = argv[++i];
     else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--json")) json = true;
     else {
-      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--repeat N] [--json]\n");
+      std::fprintf(stderr, "usage: bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]\n");
       return 2;
     }
   }
@@ -158,10 +160,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
     return 2;
   }
+  if (only_scenario != "all" && only_scenario != "loading" && only_scenario != "driving") {
+    std::fprintf(stderr, "bench_sim: --scenario: expected loading, driving or all, got '%s'\n", only_scenario.c_str());
+    return 2;
+  }
+  auto wanted = [&](const char* sc) { return only_scenario == "all" || only_scenario == sc; };
   for (const char* sc : {"loading", "driving"})
-    if (only != "paper") doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
+    if (only != "paper" && wanted(sc)) doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
   for (const char* sc : {"loading", "driving"})
-    if (only != "demo") doc["runs"].push_back(run_one("paper", sc, paper_duration, repeat, !json));
+    if (only != "demo" && wanted(sc)) doc["runs"].push_back(run_one("paper", sc, paper_duration, repeat, !json));
   doc["rays"] = ray_reference(!json);
   doc["cameras"] = camera_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());

@@ -119,10 +119,16 @@ struct Frame {
   // Sensor noise (mostly luminance, one draw per pixel, as on a Bayer
   // sensor after demosaicing), gain and the tone curve.
   void expose(const Rgb& c, Rng& rng, uint8_t* px) const {
-    const double ch[3] = {c.r, c.g, c.b}, n = noise * rng.fast_normal();
+    const double n = noise * rng.fast_normal();
     // min/max (not clamp()) compile to branch-free minsd/maxsd, and an int
-    // index converts in one instruction where size_t needs a sequence.
-    for (int i = 0; i < 3; ++i) px[i] = gamma[static_cast<int>(std::min(std::max(ch[i] * gain + n, 0.0), 1.0) * 4095)];
+    // index converts in one instruction where size_t needs a sequence. The
+    // three levels are looked up before any byte is stored: a store through
+    // uint8_t* may alias anything, which would reload gain and the table.
+    const double g = gain;
+    const uint8_t* table = gamma;
+    auto level = [&](double x) { return table[static_cast<int>(std::min(std::max(x * g + n, 0.0), 1.0) * 4095)]; };
+    const uint8_t r = level(c.r), gr = level(c.g), b = level(c.b);
+    px[0] = r, px[1] = gr, px[2] = b;
   }
 
   Intrinsics k;
@@ -196,13 +202,13 @@ void object_mask(const Frame& f, std::vector<uint8_t>* mask) {
   }
 }
 
-// The static-scene hit of one pixel, cast or filled in.
+// The static-scene hit of one pixel, cast or filled in. Whether it is
+// known yet lives in a separate byte per pixel (Lattice::state_), so a new
+// frame resets 1 byte a pixel, not the whole sample.
 struct StaticSample {
-  enum State : uint8_t { Unknown, Cast, Filled };
-  State state = Unknown;
-  bool hit = false;
-  Material material = Material::None;
-  double t = 0;
+  bool hit;
+  Material material;
+  double t;
   Vec3 normal;
 };
 
@@ -213,9 +219,13 @@ class Lattice {
   static constexpr double kPlaneTol = 0.01;  // relative depth a corner may sit off another's tangent plane
   static constexpr double kNormalCos = 0.95;  // corners' normals within ~18 deg of each other
   static constexpr double kGrazing = 0.02;    // |cos| of the ray to a tangent plane below which it is not trusted
+  enum State : uint8_t { Unknown, Cast, Filled };
 
-  Lattice(const Frame& f, std::vector<StaticSample>* samples) : f_(f), s_(*samples) {
-    s_.assign(static_cast<size_t>(f.k.width) * f.k.height, StaticSample{});
+  Lattice(const Frame& f, std::vector<StaticSample>* samples, std::vector<uint8_t>* state)
+      : f_(f), s_(*samples), state_(*state) {
+    const size_t n = static_cast<size_t>(f.k.width) * f.k.height;
+    s_.resize(n);  // every sample is written (cast or filled) before it is read
+    state_.assign(n, Unknown);
   }
 
   int casts() const { return casts_; }
@@ -230,13 +240,14 @@ class Lattice {
   }
 
  private:
-  StaticSample& at(int u, int v) { return s_[static_cast<size_t>(v) * f_.k.width + u]; }
+  size_t index(int u, int v) const { return static_cast<size_t>(v) * f_.k.width + u; }
 
-  StaticSample& cast(int u, int v) {
-    StaticSample& s = at(u, v);
-    if (s.state == StaticSample::Cast) return s;
+  const StaticSample& cast(int u, int v) {
+    const size_t i = index(u, v);
+    StaticSample& s = s_[i];
+    if (state_[i] == Cast) return s;
     Hit h;
-    s.state = StaticSample::Cast;
+    state_[i] = Cast;
     ++casts_;
     s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), 400, &h);
     s.t = h.t, s.normal = h.normal, s.material = h.material;
@@ -250,7 +261,7 @@ class Lattice {
     Vec3 d[4];
     for (int i = 0; i < 4; ++i) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
     if (u1 - u0 <= 1 && v1 - v0 <= 1) return;  // no pixel inside
-    if (agree(c, d)) return fill(u0, v0, u1, v1, c, d);
+    if (agree(c, d)) return fill(u0, v0, u1, v1, c);
     const int um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
     if (u1 - u0 <= 1) return block(u0, v0, u1, vm), block(u0, vm, u1, v1);
     if (v1 - v0 <= 1) return block(u0, v0, um, v1), block(um, v0, u1, v1);
@@ -260,6 +271,9 @@ class Lattice {
   // Whether the block's pixels may be filled from its corners: all four
   // miss, or all four hit one material on one smooth surface (each corner
   // on every other corner's tangent plane within kPlaneTol of its depth).
+  // Corner j lies on corner i's tangent plane at depth t_i own_i / c_ij
+  // (own_i = n_i.d_i, c_ij = n_i.d_j, both below -kGrazing), so the test
+  // |t_i own_i / c_ij - t_j| > tol t_j is made without dividing, times |c_ij|.
   static bool agree(const StaticSample* const c[4], const Vec3 d[4]) {
     const int hits = c[0]->hit + c[1]->hit + c[2]->hit + c[3]->hit;
     if (hits == 0) return true;
@@ -268,44 +282,59 @@ class Lattice {
       if (c[i]->material != c[0]->material) return false;
       const double own = dot(c[i]->normal, d[i]);
       if (own > -kGrazing) return false;
+      const double ti_own = c[i]->t * own;
       for (int j = 0; j < 4; ++j) {
         if (j == i) continue;
         if (dot(c[i]->normal, c[j]->normal) < kNormalCos) return false;
         const double cj = dot(c[i]->normal, d[j]);
         if (cj > -kGrazing) return false;
-        if (std::abs(c[i]->t * own / cj - c[j]->t) > kPlaneTol * c[j]->t) return false;
+        if (std::abs(ti_own - c[j]->t * cj) > -kPlaneTol * c[j]->t * cj) return false;
       }
     }
     return true;
   }
 
-  // Pixels of the block not yet known: the bilinear blend of the corners'
-  // tangent-plane depths along each pixel's own ray, and of their normals.
-  void fill(int u0, int v0, int u1, int v1, const StaticSample* const c[4], const Vec3 d[4]) {
+  // Pixels of the block not yet known. Depth: along each pixel's own ray,
+  // the bilinear blend of the corners' tangent planes taken as inverse
+  // depths, 1/t = sum_i w_i n_i.d / (t_i own_i); that is one dot product
+  // with the blend m = sum_i w_i n_i / (t_i own_i), and one division, a
+  // pixel (the corners agree to kPlaneTol, so this differs from blending
+  // the depths themselves by less than kPlaneTol^2). Normal: the blend of
+  // the corners' normals.
+  void fill(int u0, int v0, int u1, int v1, const StaticSample* const c[4]) {
     const bool hit = c[0]->hit;
-    double own[4];
-    for (int i = 0; i < 4; ++i) own[i] = hit ? c[i]->t * dot(c[i]->normal, d[i]) : 0;
+    const Material material = c[0]->material;
+    Vec3 m[4];
+    if (hit)
+      for (int i = 0; i < 4; ++i) m[i] = (1.0 / (c[i]->t * dot(c[i]->normal, f_.ray(i & 1 ? u1 : u0, i & 2 ? v1 : v0)))) * c[i]->normal;
     const double su = 1.0 / std::max(1, u1 - u0), sv = 1.0 / std::max(1, v1 - v0);
     for (int v = v0; v <= v1; ++v) {
       const double b = (v - v0) * sv;
+      // Left and right edges of this row, blended along v.
+      const Vec3 ml = (1 - b) * m[0] + b * m[2], mr = (1 - b) * m[1] + b * m[3];
+      const Vec3 nl = (1 - b) * c[0]->normal + b * c[2]->normal, nr = (1 - b) * c[1]->normal + b * c[3]->normal;
       for (int u = u0; u <= u1; ++u) {
-        StaticSample& s = at(u, v);
-        if (s.state != StaticSample::Unknown) continue;
-        s.state = StaticSample::Filled, s.hit = hit;
-        if (!hit) continue;
+        const size_t i = index(u, v);
+        if (state_[i] != Unknown) continue;
+        state_[i] = Filled;
+        StaticSample& s = s_[i];
+        s.hit = hit;
+        if (!hit) {
+          s.t = 0, s.normal = {}, s.material = Material::None;
+          continue;
+        }
         const double a = (u - u0) * su;
-        const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
-        const Vec3 dp = f_.ray(u, v);
-        double t = 0;
-        Vec3 n;
-        for (int i = 0; i < 4; ++i) t += w[i] * own[i] / dot(c[i]->normal, dp), n = n + w[i] * c[i]->normal;
-        s.t = t, s.normal = normalized(n), s.material = c[0]->material;
+        const Vec3 mp = (1 - a) * ml + a * mr;
+        s.t = 1.0 / dot(mp, f_.ray(u, v));
+        s.normal = normalized((1 - a) * nl + a * nr);
+        s.material = material;
       }
     }
   }
 
   const Frame& f_;
   std::vector<StaticSample>& s_;
+  std::vector<uint8_t>& state_;
   int casts_ = 0;
 };
 
@@ -343,7 +372,8 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   thread_local std::vector<uint8_t> mask;
   object_mask(f, &mask);
   thread_local std::vector<StaticSample> samples;
-  Lattice lattice(f, &samples);
+  thread_local std::vector<uint8_t> state;
+  Lattice lattice(f, &samples, &state);
   lattice.run();
   if (static_casts) *static_casts = lattice.casts();
   for (int v = 0; v < f.k.height; ++v) {

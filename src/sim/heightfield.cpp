@@ -78,7 +78,10 @@ Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, floa
   max_ = fill;
 }
 
-void Heightfield::update_tiles() { update_tiles(0, 0, nx_ - 1, ny_ - 1); }
+void Heightfield::update_tiles() {
+  max_slope_ = 0;
+  update_tiles(0, 0, nx_ - 1, ny_ - 1);
+}
 
 void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
   const int a0 = std::max(0, (i0 - 1) / kTile), a1 = std::min(tx_ - 1, i1 / kTile);
@@ -100,6 +103,13 @@ void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
     }
   }
   max_ = *std::max_element(super_max_.begin(), super_max_.end());
+  float step_x = 0, step_y = 0;
+  for (int j = std::max(0, j0 - 1); j <= std::min(ny_ - 1, j1 + 1); ++j)
+    for (int i = std::max(0, i0 - 1); i <= std::min(nx_ - 1, i1 + 1); ++i) {
+      if (i + 1 < nx_) step_x = std::max(step_x, std::abs(at(i + 1, j) - at(i, j)));
+      if (j + 1 < ny_) step_y = std::max(step_y, std::abs(at(i, j + 1) - at(i, j)));
+    }
+  max_slope_ = std::max(max_slope_, (static_cast<double>(step_x) + step_y) / cell_);
 }
 
 double Heightfield::height(double x, double y) const {

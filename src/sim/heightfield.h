@@ -42,6 +42,11 @@ class Heightfield {
   void update_tiles();
   void update_tiles(int i0, int j0, int i1, int j1);
   double max_height() const { return max_; }
+  // An upper bound on the surface's gradient norm |grad h|: the largest
+  // vertex step along x plus the largest along y, over the cell size (a
+  // bilinear patch's gradient lies between its edges' slopes). A partial
+  // update_tiles() only raises it, so it stays a bound after digging.
+  double max_slope() const { return max_slope_; }
 
   // Bilinear height at (x, y); positions outside the grid take the nearest edge value.
   double height(double x, double y) const;
@@ -80,6 +85,7 @@ class Heightfield {
   std::vector<float> tile_max_;
   std::vector<float> super_max_;
   double max_ = 0;
+  double max_slope_ = 0;
 };
 
 }  // namespace sensvla::sim

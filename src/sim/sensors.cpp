@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace sensvla::sim {
 namespace {
@@ -33,22 +34,39 @@ double lidar_elevation(const LidarSpec& spec, int ring) {
 double lidar_azimuth(const LidarSpec& spec, int column) { return 2 * M_PI * column / spec.columns; }
 
 void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<Pose(double)>& pose_at,
-                 int segment_hint, Rng& rng, std::vector<LidarPoint>* out) {
+                 int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans) {
   out->clear();
   const double period = 1.0 / spec.rate_hz;
   std::vector<double> ce(spec.channels), se(spec.channels);
   for (int r = 0; r < spec.channels; ++r) ce[r] = std::cos(lidar_elevation(spec, r)), se[r] = std::sin(lidar_elevation(spec, r));
   const Pose start = pose_at(0);
   const RayContext ctx = world.prepare(start.t, spec.max_range, segment_hint);
+  // A column's beams are a fan in the plane of the lidar's z axis and the
+  // column's azimuth, ring 0 lowest. Over terrain and pile the static hit
+  // of a beam, as a distance along the fan's horizontal (t cos elevation),
+  // bounds where the next beam up can first hit (World::fan_slope()), so
+  // that beam is cast from there on; a beam that misses bounds the next up
+  // to its range or to where it leaves the terrain, whichever is nearer.
+  const double slope = fans ? world.fan_slope() : std::numeric_limits<double>::infinity();
+  constexpr double kSlack = 0.05;  // m taken off each bound, against rounding
   for (int c = 0; c < spec.columns; ++c) {
     const double tc = period * c / spec.columns;
     const Pose pose = pose_at(tc);
     const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
+    // Tilt of the fan's up axis (the lidar's z) from the vertical.
+    const double up = pose.R.m[2][2], tilt_sin = std::sqrt(std::max(0.0, 1 - up * up));
+    const bool bounded = up > 0 && slope * tilt_sin < 0.9 * up;
+    double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
     for (int r = 0; r < spec.channels; ++r) {
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};
       const Vec3 dw = pose.rotate(ds);
       Hit hit;
-      if (!world.raycast(ctx, pose.t, dw, spec.max_range, &hit) || hit.t < spec.min_range) continue;
+      const double t_min = bounded ? std::max(0.0, reach - kSlack) / ce[r] : 0.0;
+      const bool hit_static = t_min < spec.max_range && world.cast_static(ctx, pose.t, dw, t_min, spec.max_range, &hit);
+      if (bounded)
+        reach = std::max(reach, (hit_static ? hit.t : world.fan_extent(pose.t, dw, spec.max_range)) * ce[r]);
+      const bool found = world.cast_objects(ctx, pose.t, dw, hit_static ? hit.t : spec.max_range, &hit) || hit_static;
+      if (!found || hit.t < spec.min_range) continue;
       // Returns fade with range and grazing incidence before they vanish.
       const double cos_inc = std::abs(dot(hit.normal, dw));
       const double strength = reflectivity(hit.material) * cos_inc;

@@ -34,9 +34,12 @@ struct LidarPoint {
 };
 
 // One sweep starting at the pose pose_at(0); pose_at(dt) is world <- sensor
-// dt seconds into the sweep.
+// dt seconds into the sweep. fans: each beam's static cast starts where the
+// beam below it in the column bounds its first hit (exact over terrain and
+// pile, World::fan_slope()); false casts every beam from the sensor, the
+// reference the tests hold the bounded sweep to.
 void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<Pose(double)>& pose_at,
-                 int segment_hint, Rng& rng, std::vector<LidarPoint>* out);
+                 int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans = true);
 // Beam elevation of channel `ring` (rad) and azimuth of `column` (rad).
 double lidar_elevation(const LidarSpec& spec, int ring);
 double lidar_azimuth(const LidarSpec& spec, int column);

@@ -228,19 +228,19 @@ RayContext World::prepare(const Vec3& origin, double range, int segment_hint) co
   return ctx;
 }
 
-bool World::raycast_static(const Vec3& o, const Vec3& d, double t_max, int segment, Hit* hit) const {
+bool World::raycast_static(const Vec3& o, const Vec3& d, double t_min, double t_max, int segment, Hit* hit) const {
   bool found = false;
   double t;
   Vec3 n;
   // The pile first: it is small and near the machine, so a ray that meets
   // it stops the longer terrain walk there. On a tie the pile wins (its
   // bare-ground cells resample the terrain at its finer cell size).
-  if (!pile.empty() && pile.raycast(o, d, 0, t_max, &t, &n)) {
+  if (!pile.empty() && pile.raycast(o, d, t_min, t_max, &t, &n)) {
     const Vec3 p = o + t * d;
     *hit = {t, n, pile_material(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
     t_max = t, found = true;
   }
-  if (!terrain.empty() && terrain.raycast(o, d, 0, t_max, &t, &n) && (!found || t < t_max)) {
+  if (!terrain.empty() && terrain.raycast(o, d, t_min, t_max, &t, &n) && (!found || t < t_max)) {
     *hit = {t, n, Material::Ground}, t_max = t, found = true;
   }
   if (underground && segment >= 0) {
@@ -251,7 +251,26 @@ bool World::raycast_static(const Vec3& o, const Vec3& d, double t_max, int segme
 }
 
 bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
-  return raycast_static(o, d, t_max, ctx.segment, hit);
+  return raycast_static(o, d, 0, t_max, ctx.segment, hit);
+}
+
+bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_min, double t_max,
+                        Hit* hit) const {
+  return raycast_static(o, d, t_min, t_max, ctx.segment, hit);
+}
+
+double World::fan_slope() const {
+  if (underground || terrain.empty()) return std::numeric_limits<double>::infinity();
+  return std::max(terrain.max_slope(), pile.empty() ? 0.0 : pile.max_slope());
+}
+
+double World::fan_extent(const Vec3& o, const Vec3& d, double t_max) const {
+  double t = t_max;
+  if (d.x > 0) t = std::min(t, (terrain.x1() - o.x) / d.x);
+  if (d.x < 0) t = std::min(t, (terrain.x0() - o.x) / d.x);
+  if (d.y > 0) t = std::min(t, (terrain.y1() - o.y) / d.y);
+  if (d.y < 0) t = std::min(t, (terrain.y0() - o.y) / d.y);
+  return std::max(0.0, t);
 }
 
 bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
@@ -274,13 +293,13 @@ bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, do
 }
 
 bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
-  const bool found = raycast_static(o, d, t_max, ctx.segment, hit);
+  const bool found = raycast_static(o, d, 0, t_max, ctx.segment, hit);
   return cast_objects(ctx, o, d, found ? hit->t : t_max, hit) || found;
 }
 
 bool World::raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
   const int segment = underground ? tunnel.locate(o.x, o.y, 0) : -1;
-  bool found = raycast_static(o, d, t_max, segment, hit);
+  bool found = raycast_static(o, d, 0, t_max, segment, hit);
   if (found) t_max = hit->t;
   for (size_t i = 0; i < object_count(); ++i) {
     if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;

@@ -170,6 +170,21 @@ struct World {
   // is cast_static() followed by cast_objects() up to the static hit; the
   // cameras call them apart (sensors.cpp).
   bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  // The same from t_min on, for a heightfield scene (fan_slope() finite)
+  // where a lower ray of a fan bounds where this one can first hit; the
+  // tunnel, where fan_slope() is infinite, is always cast from 0.
+  bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const;
+  // Fans of rays: rays from one origin in one plane through it and an
+  // "up" axis, tilted by alpha from the vertical. Over terrain and pile a
+  // fan's lower ray meets the static scene no farther along the fan's
+  // horizontal than any ray above it does, as long as the surface's slope
+  // bound times tan(alpha) stays below 1 (docs/sim.md, "Fans of rays"); a
+  // ray that misses bounds the rays above it up to where it leaves the
+  // terrain's footprint (fan_extent()). fan_slope() is that slope bound, or
+  // infinity where the rule does not hold (a tunnel).
+  double fan_slope() const;
+  // The t (<= t_max) at which o + t d leaves the terrain's footprint.
+  double fan_extent(const Vec3& o, const Vec3& d, double t_max) const;
   bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   // Without a context: tests every object (reference path for the tests).
   bool raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
@@ -184,7 +199,7 @@ struct World {
   double dig(double cx, double cy, double yaw, double half_len, double half_width, double cut_z, double max_volume);
 
  private:
-  bool raycast_static(const Vec3& o, const Vec3& d, double t_max, int segment, Hit* hit) const;
+  bool raycast_static(const Vec3& o, const Vec3& d, double t_min, double t_max, int segment, Hit* hit) const;
   bool raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   void rasterise_layer();
 };

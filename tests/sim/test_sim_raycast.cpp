@@ -5,6 +5,7 @@
 // lidar sweeps whose range error is the configured noise and nothing else.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sim/rng.h"
@@ -238,6 +239,89 @@ TEST(SimRaycast, CulledPathEqualsTestingEveryObject) {
         ASSERT_EQ(a.material, b.material);
       }
     }
+  }
+}
+
+// A column's beams cast from the bound the beam below sets (fans) must
+// return what casting every beam from the sensor returns: lidars tilted
+// up to ~9 deg and moving during the sweep, around a pile dug into, on the
+// demo and paper lidars, some near the terrain's edge. Noise on, so equal
+// points also mean equal random
+// draws, i.e. the same hits and misses throughout.
+TEST(SimRaycast, LidarFansEqualCastingEveryBeam) {
+  Rng rng(12);
+  Scene scene = make_loading_scene(rng);
+  World& w = scene.world;
+  const double px = scene.site.pile_x, py = scene.site.pile_y;
+  for (int k = 0; k < 6; ++k)  // bucket-sized cuts into the face
+    w.dig(px - 6 + rng.uniform(-1, 1), py + rng.uniform(-3, 3), rng.uniform(-0.5, 0.5), 1.4, 1.3,
+          w.ground_height(px - 6, py) + rng.uniform(0.2, 1.5), 3.0);
+  LidarSpec paper;
+  paper.channels = 64, paper.vfov_min_deg = -22.5, paper.vfov_max_deg = 22.5, paper.columns = 1024;
+  paper.max_range = 120;
+  int bounded_sweeps = 0;
+  size_t points = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    const LidarSpec spec = trial % 3 == 2 ? paper : LidarSpec{};
+    const double r = rng.uniform(8, 25), a = rng.uniform(-M_PI, M_PI);
+    double x = px + r * std::cos(a), y = py + r * std::sin(a);
+    if (trial % 4 == 3)  // near the terrain's edge, where missing beams leave its footprint
+      x = w.terrain.x1() - rng.uniform(5, 60), y = rng.uniform(w.terrain.y0() + 5, w.terrain.y1() - 5);
+    const Vec3 o{x, y, w.surface_height(x, y) + rng.uniform(2.0, 4.0)};
+    const double yaw = rng.uniform(-M_PI, M_PI), pitch = rng.uniform(-0.15, 0.15), roll = rng.uniform(-0.15, 0.15);
+    const Vec3 v{rng.uniform(-3, 3), rng.uniform(-3, 3), 0};
+    auto pose_at = [&](double dt) { return Pose{rot_ypr(yaw + 0.4 * dt, pitch, roll), o + dt * v}; };
+    std::vector<LidarPoint> fans, every;
+    Rng r1(trial), r2(trial);
+    lidar_sweep(spec, w, pose_at, 0, r1, &fans, true);
+    lidar_sweep(spec, w, pose_at, 0, r2, &every, false);
+    ASSERT_EQ(fans.size(), every.size()) << trial;
+    for (size_t i = 0; i < fans.size(); ++i) {
+      ASSERT_EQ(fans[i].ring, every[i].ring) << trial << " " << i;
+      ASSERT_EQ(fans[i].t, every[i].t) << trial << " " << i;
+      ASSERT_NEAR(fans[i].x, every[i].x, 1e-4) << trial << " " << i;
+      ASSERT_NEAR(fans[i].y, every[i].y, 1e-4) << trial << " " << i;
+      ASSERT_NEAR(fans[i].z, every[i].z, 1e-4) << trial << " " << i;
+    }
+    points += fans.size();
+    bounded_sweeps += std::isfinite(w.fan_slope());
+  }
+  EXPECT_GT(points, 100000u);
+  EXPECT_EQ(bounded_sweeps, 24);  // the bound was in use, not skipped
+}
+
+// A beam that leaves the terrain's footprint without a hit bounds the beam
+// above it only up to where it left: a lidar 0.3 m inside the edge y = 0,
+// rolled 10 deg so that its up axis leans away from the edge, over ground
+// at -2 m that ramps up to +3 m from x = 10 to 20 m. The -10 deg beam
+// leaves the footprint at ~10 m without a hit; the level beam above it hits
+// the ramp at ~18 m, which a bound taken from the lower beam's full range
+// would have skipped.
+TEST(SimRaycast, LidarFanBoundStopsAtTheTerrainEdge) {
+  World w;
+  w.terrain = Heightfield(0, -20, 0.5, 201, 41, -2.f);
+  for (int j = 0; j < w.terrain.ny(); ++j)
+    for (int i = 0; i < w.terrain.nx(); ++i) {
+      const double x = i * 0.5;
+      w.terrain.set(i, j, static_cast<float>(-2 + 0.5 * std::clamp(x - 10, 0.0, 10.0)));
+    }
+  w.finalize();
+  ASSERT_LT(w.fan_slope() * std::tan(0.175), 0.9);  // the bound applies at this tilt
+  LidarSpec spec;
+  spec.channels = 2, spec.vfov_min_deg = -10, spec.vfov_max_deg = 0, spec.columns = 64;
+  spec.range_noise = 0, spec.dropout = 0, spec.min_range = 0.1;
+  const Pose pose{rot_x(0.175), {2, -0.3, 2}};
+  std::vector<LidarPoint> fans, every;
+  Rng r1(1), r2(1);
+  lidar_sweep(spec, w, [&](double) { return pose; }, 0, r1, &fans, true);
+  lidar_sweep(spec, w, [&](double) { return pose; }, 0, r2, &every, false);
+  bool level_beam_on_ramp = false;
+  for (const LidarPoint& p : every) level_beam_on_ramp |= p.ring == 1 && std::abs(p.y) < 0.5 && p.x > 14 && p.x < 17;
+  EXPECT_TRUE(level_beam_on_ramp);
+  ASSERT_EQ(fans.size(), every.size());
+  for (size_t i = 0; i < fans.size(); ++i) {
+    EXPECT_EQ(fans[i].ring, every[i].ring) << i;
+    EXPECT_NEAR(fans[i].x, every[i].x, 1e-4) << i;
   }
 }
 
