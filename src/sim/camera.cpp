@@ -219,20 +219,29 @@ class Lattice {
   static constexpr double kPlaneTol = 0.01;  // relative depth a corner may sit off another's tangent plane
   static constexpr double kNormalCos = 0.95;  // corners' normals within ~18 deg of each other
   static constexpr double kGrazing = 0.02;    // |cos| of the ray to a tangent plane below which it is not trusted
+  static constexpr double kRange = 400;       // m, how far a camera ray is cast
   enum State : uint8_t { Unknown, Cast, Filled };
 
-  Lattice(const Frame& f, std::vector<StaticSample>* samples, std::vector<uint8_t>* state)
+  Lattice(const Frame& f, std::vector<StaticSample>* samples, std::vector<uint8_t>* state, bool fans)
       : f_(f), s_(*samples), state_(*state) {
     const size_t n = static_cast<size_t>(f.k.width) * f.k.height;
     s_.resize(n);  // every sample is written (cast or filled) before it is read
     state_.assign(n, Unknown);
+    // Column u's rays span the plane of e_s(u) = R (x_u, 0, 1) / |.| and
+    // the image's up axis e_w = -R y; a ray's distance along that fan's
+    // horizontal is t d.e_s = t sqrt(1 + x_u^2) / sqrt(1 + x_u^2 + y_v^2).
+    const Vec3 up = -1.0 * f.world_from_optical.R.column(1);
+    const double tilt_sin = std::sqrt(std::max(0.0, 1 - up.z * up.z));
+    fans_ = fans && up.z > 0 && f.world.fan_slope(f.world_from_optical.t) * tilt_sin < 0.9 * up.z;
   }
 
   int casts() const { return casts_; }
 
+  // Block rows bottom up, and lower corners and sub-blocks first, so that
+  // a pixel is cast after the pixels below it that bound it.
   void run() {
     const int w = f_.k.width, h = f_.k.height;
-    for (int v0 = 0; v0 < h - 1; v0 += kBlock)
+    for (int v0 = (h - 2) / kBlock * kBlock; v0 >= 0; v0 -= kBlock)
       for (int u0 = 0; u0 < w - 1; u0 += kBlock) block(u0, v0, std::min(u0 + kBlock, w - 1), std::min(v0 + kBlock, h - 1));
     if (w == 1 || h == 1)
       for (int v = 0; v < h; ++v)
@@ -249,23 +258,44 @@ class Lattice {
     Hit h;
     state_[i] = Cast;
     ++casts_;
-    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), 400, &h);
+    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), fans_ ? fan_start(u, v) : 0.0, kRange, &h);
     s.t = h.t, s.normal = h.normal, s.material = h.material;
     return s;
   }
 
-  // Corners in the order (u0, v0), (u1, v0), (u0, v1), (u1, v1).
+  // Cosine of pixel (u, v)'s ray to its column's fan horizontal e_s(u).
+  double fan_cos(int u, int v) const {
+    const double x = (u - f_.k.cx) / f_.k.fx, y = (v - f_.k.cy) / f_.k.fy;
+    return std::sqrt((1 + x * x) / (1 + x * x + y * y));
+  }
+
+  // Where pixel (u, v)'s static cast may start: the fan-horizontal reach of
+  // the nearest pixel cast below it in its column (within a block), less a
+  // margin against rounding; the lower ray's hit, or where it left the
+  // terrain or its range when it missed.
+  double fan_start(int u, int v) const {
+    constexpr double kSlack = 0.05;  // m
+    for (int b = v + 1; b <= std::min(f_.k.height - 1, v + kBlock); ++b) {
+      const size_t i = index(u, b);
+      if (state_[i] != Cast) continue;
+      const double t = s_[i].hit ? s_[i].t : f_.world.fan_extent(f_.world_from_optical.t, f_.ray(u, b), kRange);
+      return std::max(0.0, t * fan_cos(u, b) - kSlack) / fan_cos(u, v);
+    }
+    return 0;
+  }
+
+  // Corners (u0, v0), (u1, v0), (u0, v1), (u1, v1), cast bottom first.
   void block(int u0, int v0, int u1, int v1) {
     const int us[4] = {u0, u1, u0, u1}, vs[4] = {v0, v0, v1, v1};
     const StaticSample* c[4];
     Vec3 d[4];
-    for (int i = 0; i < 4; ++i) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
+    for (int i : {2, 3, 0, 1}) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
     if (u1 - u0 <= 1 && v1 - v0 <= 1) return;  // no pixel inside
     if (agree(c, d)) return fill(u0, v0, u1, v1, c);
     const int um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
-    if (u1 - u0 <= 1) return block(u0, v0, u1, vm), block(u0, vm, u1, v1);
+    if (u1 - u0 <= 1) return block(u0, vm, u1, v1), block(u0, v0, u1, vm);
     if (v1 - v0 <= 1) return block(u0, v0, um, v1), block(um, v0, u1, v1);
-    block(u0, v0, um, vm), block(um, v0, u1, vm), block(u0, vm, um, v1), block(um, vm, u1, v1);
+    block(u0, vm, um, v1), block(um, vm, u1, v1), block(u0, v0, um, vm), block(um, v0, u1, vm);
   }
 
   // Whether the block's pixels may be filled from its corners: all four
@@ -335,6 +365,7 @@ class Lattice {
   const Frame& f_;
   std::vector<StaticSample>& s_;
   std::vector<uint8_t>& state_;
+  bool fans_ = false;
   int casts_ = 0;
 };
 
@@ -365,7 +396,7 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
 
 void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
                    const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
-                   int* static_casts) {
+                   int* static_casts, bool fans) {
   Frame f(spec, world_from_optical, world, lights, segment_hint);
   f.aim();
   rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
@@ -373,7 +404,7 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   object_mask(f, &mask);
   thread_local std::vector<StaticSample> samples;
   thread_local std::vector<uint8_t> state;
-  Lattice lattice(f, &samples, &state);
+  Lattice lattice(f, &samples, &state, fans);
   lattice.run();
   if (static_casts) *static_casts = lattice.casts();
   for (int v = 0; v < f.k.height; ++v) {

@@ -11,6 +11,12 @@
 namespace sensvla::sim {
 namespace {
 
+// 0 below 0, 1 above 6, smooth in between.
+double ramp(double x) {
+  const double u = std::clamp(x / 6.0, 0.0, 1.0);
+  return u * u * (3 - 2 * u);
+}
+
 void build_terrain(World& w, Rng& rng) {
   w.terrain = Heightfield(-160, -160, 0.5, 641, 641);
   double amp[3], kx[3], ky[3], ph[3];
@@ -42,8 +48,9 @@ void build_terrain(World& w, Rng& rng) {
       const double x = w.terrain.x0() + i * w.terrain.cell();
       double h = 0;
       for (int k = 0; k < 3; ++k) h += amp[k] * (sx[3 * i + k] * cy[3 * j + k] + cx[3 * i + k] * sy[3 * j + k]);
-      if (x > berm_x - 2 && x < 80) h += by[j];
-      if (std::abs(y) < berm_y) h += bx[i];
+      // Each berm ends in a 6 m taper, not a cliff.
+      h += by[j] * ramp(x - (berm_x - 8)) * ramp(86 - x);
+      h += bx[i] * ramp(berm_y + 6 - std::abs(y));
       w.terrain.set(i, j, static_cast<float>(h));
     }
   }

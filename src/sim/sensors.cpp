@@ -47,7 +47,6 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
   // bounds where the next beam up can first hit (World::fan_slope()), so
   // that beam is cast from there on; a beam that misses bounds the next up
   // to its range or to where it leaves the terrain, whichever is nearer.
-  const double slope = fans ? world.fan_slope() : std::numeric_limits<double>::infinity();
   constexpr double kSlack = 0.05;  // m taken off each bound, against rounding
   for (int c = 0; c < spec.columns; ++c) {
     const double tc = period * c / spec.columns;
@@ -55,7 +54,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
     const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
     // Tilt of the fan's up axis (the lidar's z) from the vertical.
     const double up = pose.R.m[2][2], tilt_sin = std::sqrt(std::max(0.0, 1 - up * up));
-    const bool bounded = up > 0 && slope * tilt_sin < 0.9 * up;
+    const bool bounded = fans && up > 0 && world.fan_slope(pose.t) * tilt_sin < 0.9 * up;
     double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
     for (int r = 0; r < spec.channels; ++r) {
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};

@@ -73,9 +73,13 @@ bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
 // static hit is the weighted intersection of its ray with the corners'
 // tangent planes. docs/sim.md gives the error against the exact image.
 // *static_casts (optional) receives the number of pixels cast exactly.
+// fans: a pixel column is a fan of rays (World::fan_slope()), so over
+// terrain and pile each exact cast starts where the nearest cast pixel
+// below it in its column bounds its first hit; false casts from the camera
+// (the same image; the tests hold the two equal).
 void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
                    const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
-                   int* static_casts = nullptr);
+                   int* static_casts = nullptr, bool fans = true);
 // The same image with the full ray cast at every pixel: the reference for
 // the tests and the benchmark. Both draw the sensor noise in the same order,
 // so where their hits agree their pixels are identical.

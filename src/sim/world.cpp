@@ -259,8 +259,9 @@ bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, dou
   return raycast_static(o, d, t_min, t_max, ctx.segment, hit);
 }
 
-double World::fan_slope() const {
-  if (underground || terrain.empty()) return std::numeric_limits<double>::infinity();
+double World::fan_slope(const Vec3& o) const {
+  if (underground || terrain.empty() || !(o.x > terrain.x0() && o.x < terrain.x1() && o.y > terrain.y0() && o.y < terrain.y1()))
+    return std::numeric_limits<double>::infinity();
   return std::max(terrain.max_slope(), pile.empty() ? 0.0 : pile.max_slope());
 }
 

@@ -180,9 +180,10 @@ struct World {
   // horizontal than any ray above it does, as long as the surface's slope
   // bound times tan(alpha) stays below 1 (docs/sim.md, "Fans of rays"); a
   // ray that misses bounds the rays above it up to where it leaves the
-  // terrain's footprint (fan_extent()). fan_slope() is that slope bound, or
-  // infinity where the rule does not hold (a tunnel).
-  double fan_slope() const;
+  // terrain's footprint (fan_extent()). fan_slope(o) is that slope bound,
+  // or infinity where the rule does not hold: in a tunnel, or for an origin
+  // o off the terrain.
+  double fan_slope(const Vec3& o) const;
   // The t (<= t_max) at which o + t d leaves the terrain's footprint.
   double fan_extent(const Vec3& o, const Vec3& d, double t_max) const;
   bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;

@@ -284,7 +284,7 @@ TEST(SimRaycast, LidarFansEqualCastingEveryBeam) {
       ASSERT_NEAR(fans[i].z, every[i].z, 1e-4) << trial << " " << i;
     }
     points += fans.size();
-    bounded_sweeps += std::isfinite(w.fan_slope());
+    bounded_sweeps += std::isfinite(w.fan_slope(o));
   }
   EXPECT_GT(points, 100000u);
   EXPECT_EQ(bounded_sweeps, 24);  // the bound was in use, not skipped
@@ -306,7 +306,7 @@ TEST(SimRaycast, LidarFanBoundStopsAtTheTerrainEdge) {
       w.terrain.set(i, j, static_cast<float>(-2 + 0.5 * std::clamp(x - 10, 0.0, 10.0)));
     }
   w.finalize();
-  ASSERT_LT(w.fan_slope() * std::tan(0.175), 0.9);  // the bound applies at this tilt
+  ASSERT_LT(w.fan_slope({2, -0.3, 2}) * std::tan(0.175), 0.9);  // the bound applies at this tilt
   LidarSpec spec;
   spec.channels = 2, spec.vfov_min_deg = -10, spec.vfov_max_deg = 0, spec.columns = 64;
   spec.range_noise = 0, spec.dropout = 0, spec.min_range = 0.1;

@@ -76,6 +76,36 @@ TEST(SimCamera, LatticeRenderMatchesTheExactRender) {
   }
 }
 
+// Pixel columns as fans: each cast starting from the bound of the pixel
+// cast below it must give the image casting from the camera gives, on
+// loading sites (three scenes, eight headings each, the machine tilted up
+// to ~6 deg, a pile dug into). In a tunnel the bound is off.
+TEST(SimCamera, ColumnFansGiveTheSameImage) {
+  int bounded_views = 0;
+  for (uint64_t seed : {7, 8, 9}) {
+    Rng scene_rng(seed);
+    Scene scene = make_scene(Scenario::Loading, scene_rng, 60);
+    World& w = scene.world;
+    Rng rng(seed);
+    for (int k = 0; k < 4; ++k)
+      w.dig(scene.site.pile_x - 6 + rng.uniform(-1, 1), scene.site.pile_y + rng.uniform(-3, 3), 0, 1.4, 1.3,
+            w.ground_height(scene.site.pile_x - 6, scene.site.pile_y) + rng.uniform(0.2, 1.5), 3.0);
+    for (CameraView& v : camera_check_views(w, scene.start_x, scene.start_y, scene.start_yaw)) {
+      v.world_from_optical.R = rot_ypr(0, rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)) * v.world_from_optical.R;
+      std::vector<uint8_t> fans, every;
+      Rng r1(3), r2(3);
+      int casts_fans = 0, casts_every = 0;
+      render_camera(v.spec, v.world_from_optical, w, v.lights, 0, r1, &fans, &casts_fans, true);
+      render_camera(v.spec, v.world_from_optical, w, v.lights, 0, r2, &every, &casts_every, false);
+      ASSERT_EQ(fans, every) << seed;
+      EXPECT_EQ(casts_fans, casts_every);
+      const Vec3 up = -1.0 * v.world_from_optical.R.column(1);
+      bounded_views += w.fan_slope(v.world_from_optical.t) * std::sqrt(1 - up.z * up.z) < 0.9 * up.z;
+    }
+  }
+  EXPECT_GE(bounded_views, 16);  // of 24 (measured 18): the bound was in use
+}
+
 // A spot left out as behind the camera must light no point in front of
 // the image plane: random cameras and spots, and for each culled spot
 // random points in front of the camera all outside its cone. The
