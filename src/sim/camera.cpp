@@ -126,7 +126,8 @@ struct Frame {
     // uint8_t* may alias anything, which would reload gain and the table.
     const double g = gain;
     const uint8_t* table = gamma;
-    auto level = [&](double x) { return table[static_cast<int>(std::min(std::max(x * g + n, 0.0), 1.0) * 4095)]; };
+    // max(0, x) first also maps a NaN to 0, so no radiance indexes outside the table.
+    auto level = [&](double x) { return table[static_cast<int>(std::min(std::max(0.0, x * g + n), 1.0) * 4095)]; };
     const uint8_t r = level(c.r), gr = level(c.g), b = level(c.b);
     px[0] = r, px[1] = gr, px[2] = b;
   }
@@ -309,7 +310,8 @@ class Lattice {
     if (hits == 0) return true;
     if (hits < 4) return false;
     for (int i = 0; i < 4; ++i) {
-      if (c[i]->material != c[0]->material) return false;
+      // A hit at t = 0 (the camera on or in a surface) has no plane to fill from.
+      if (c[i]->material != c[0]->material || !(c[i]->t > 0)) return false;
       const double own = dot(c[i]->normal, d[i]);
       if (own > -kGrazing) return false;
       const double ti_own = c[i]->t * own;

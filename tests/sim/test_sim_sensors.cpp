@@ -106,6 +106,24 @@ TEST(SimCamera, ColumnFansGiveTheSameImage) {
   EXPECT_GE(bounded_views, 16);  // of 24 (measured 18): the bound was in use
 }
 
+// A camera on the ground: the lower half of the image hits at t = 0, where
+// a block has no tangent plane to fill from (a tunnel camera grazing a wall
+// once filled such blocks with NaN depths and crashed). The lattice must
+// cast them instead and give the exact image.
+TEST(SimCamera, CameraOnASurfaceRendersLikeTheExactCast) {
+  World w = testing::flat_world();
+  w.finalize();
+  CameraSpec spec;
+  spec.noise = 0;
+  const Pose cam = camera_mount_pose({{0, 0, 0}, 0.3, 0.35});
+  std::vector<uint8_t> fast, exact;
+  Rng r1(1), r2(1);
+  render_camera(spec, cam, w, {}, 0, r1, &fast);
+  render_camera_exact(spec, cam, w, {}, 0, r2, &exact);
+  ASSERT_EQ(fast.size(), exact.size());
+  EXPECT_EQ(image_difference(fast, exact, 8).share_above, 0.0);
+}
+
 // A spot left out as behind the camera must light no point in front of
 // the image plane: random cameras and spots, and for each culled spot
 // random points in front of the camera all outside its cone. The
