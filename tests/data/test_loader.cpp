@@ -196,10 +196,14 @@ TEST(LoaderChunkCache, CachedBatchesEqualUncachedOnes) {
       ASSERT_EQ(cached.size(), plain.size());
       for (size_t k = 0; k < plain.size(); ++k)
         expect_same_batch(plain[k], cached[k], "batch " + std::to_string(k) + ", cache " + std::to_string(bytes));
-      EXPECT_GT(cs.hits, 0u) << bytes;
       EXPECT_LE(cs.bytes, bytes);
       if (bytes == (uint64_t{64} << 10)) {
+        // Four chunks: two workers whose samples each span several chunks
+        // can evict every chunk before its reuse, so hits depend on the
+        // interleaving here (a CI run saw 0); evictions do not.
         EXPECT_GT(cs.evictions, 0u);
+      } else {
+        EXPECT_GT(cs.hits, 0u) << bytes;  // every chunk fits: later samples of a chunk hit
       }
     }
   }
