@@ -231,9 +231,7 @@ class Lattice {
     // Column u's rays span the plane of e_s(u) = R (x_u, 0, 1) / |.| and
     // the image's up axis e_w = -R y; a ray's distance along that fan's
     // horizontal is t d.e_s = t sqrt(1 + x_u^2) / sqrt(1 + x_u^2 + y_v^2).
-    const Vec3 up = -1.0 * f.world_from_optical.R.column(1);
-    const double tilt_sin = std::sqrt(std::max(0.0, 1 - up.z * up.z));
-    fans_ = fans && up.z > 0 && f.world.fan_slope(f.world_from_optical.t) * tilt_sin < 0.9 * up.z;
+    fans_ = fans && f.world.fan_bounded(f.world_from_optical.t, -1.0 * f.world_from_optical.R.column(1));
   }
 
   int casts() const { return casts_; }

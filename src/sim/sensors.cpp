@@ -44,7 +44,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
   // A column's beams are a fan in the plane of the lidar's z axis and the
   // column's azimuth, ring 0 lowest. Over terrain and pile the static hit
   // of a beam, as a distance along the fan's horizontal (t cos elevation),
-  // bounds where the next beam up can first hit (World::fan_slope()), so
+  // bounds where the next beam up can first hit (World::fan_bounded()), so
   // that beam is cast from there on; a beam that misses bounds the next up
   // to its range or to where it leaves the terrain, whichever is nearer.
   constexpr double kSlack = 0.05;  // m taken off each bound, against rounding
@@ -52,9 +52,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
     const double tc = period * c / spec.columns;
     const Pose pose = pose_at(tc);
     const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
-    // Tilt of the fan's up axis (the lidar's z) from the vertical.
-    const double up = pose.R.m[2][2], tilt_sin = std::sqrt(std::max(0.0, 1 - up * up));
-    const bool bounded = fans && up > 0 && world.fan_slope(pose.t) * tilt_sin < 0.9 * up;
+    const bool bounded = fans && world.fan_bounded(pose.t, pose.R.column(2));  // up axis: the lidar's z
     double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
     for (int r = 0; r < spec.channels; ++r) {
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};

@@ -36,7 +36,7 @@ struct LidarPoint {
 // One sweep starting at the pose pose_at(0); pose_at(dt) is world <- sensor
 // dt seconds into the sweep. fans: each beam's static cast starts where the
 // beam below it in the column bounds its first hit (exact over terrain and
-// pile, World::fan_slope()); false casts every beam from the sensor, the
+// pile, World::fan_bounded()); false casts every beam from the sensor, the
 // reference the tests hold the bounded sweep to.
 void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<Pose(double)>& pose_at,
                  int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans = true);
@@ -73,7 +73,7 @@ bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
 // static hit is the weighted intersection of its ray with the corners'
 // tangent planes. docs/sim.md gives the error against the exact image.
 // *static_casts (optional) receives the number of pixels cast exactly.
-// fans: a pixel column is a fan of rays (World::fan_slope()), so over
+// fans: a pixel column is a fan of rays (World::fan_bounded()), so over
 // terrain and pile each exact cast starts where the nearest cast pixel
 // below it in its column bounds its first hit; false casts from the camera
 // (the same image; the tests hold the two equal).

@@ -265,6 +265,11 @@ double World::fan_slope(const Vec3& o) const {
   return std::max(terrain.max_slope(), pile.empty() ? 0.0 : pile.max_slope());
 }
 
+bool World::fan_bounded(const Vec3& o, const Vec3& up) const {
+  const double tilt_sin = std::sqrt(std::max(0.0, 1 - up.z * up.z));
+  return up.z > 0 && fan_slope(o) * tilt_sin < 0.9 * up.z;
+}
+
 double World::fan_extent(const Vec3& o, const Vec3& d, double t_max) const {
   double t = t_max;
   if (d.x > 0) t = std::min(t, (terrain.x1() - o.x) / d.x);

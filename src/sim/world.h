@@ -184,6 +184,9 @@ struct World {
   // or infinity where the rule does not hold: in a tunnel, or for an origin
   // o off the terrain.
   double fan_slope(const Vec3& o) const;
+  // Whether the rule holds for fans from o whose up axis is the unit vector
+  // `up`: fan_slope(o) * tan(alpha) < 0.9, alpha the up axis's tilt.
+  bool fan_bounded(const Vec3& o, const Vec3& up) const;
   // The t (<= t_max) at which o + t d leaves the terrain's footprint.
   double fan_extent(const Vec3& o, const Vec3& d, double t_max) const;
   bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;

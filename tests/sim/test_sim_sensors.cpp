@@ -99,8 +99,7 @@ TEST(SimCamera, ColumnFansGiveTheSameImage) {
       render_camera(v.spec, v.world_from_optical, w, v.lights, 0, r2, &every, &casts_every, false);
       ASSERT_EQ(fans, every) << seed;
       EXPECT_EQ(casts_fans, casts_every);
-      const Vec3 up = -1.0 * v.world_from_optical.R.column(1);
-      bounded_views += w.fan_slope(v.world_from_optical.t) * std::sqrt(1 - up.z * up.z) < 0.9 * up.z;
+      bounded_views += w.fan_bounded(v.world_from_optical.t, -1.0 * v.world_from_optical.R.column(1));
     }
   }
   EXPECT_GE(bounded_views, 16);  // of 24 (measured 18): the bound was in use
