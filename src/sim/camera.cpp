@@ -12,6 +12,8 @@
 namespace sensvla::sim {
 namespace {
 
+constexpr double kRange = 400;  // m, how far a camera ray is cast
+
 struct Rgb {
   double r, g, b;
 };
@@ -220,7 +222,6 @@ class Lattice {
   static constexpr double kPlaneTol = 0.01;  // relative depth a corner may sit off another's tangent plane
   static constexpr double kNormalCos = 0.95;  // corners' normals within ~18 deg of each other
   static constexpr double kGrazing = 0.02;    // |cos| of the ray to a tangent plane below which it is not trusted
-  static constexpr double kRange = 400;       // m, how far a camera ray is cast
   enum State : uint8_t { Unknown, Cast, Filled };
 
   Lattice(const Frame& f, std::vector<StaticSample>* samples, std::vector<uint8_t>* state, bool fans)
@@ -388,7 +389,7 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
     for (int u = 0; u < f.k.width; ++u) {
       const Vec3 d = f.ray(u, v);
       Hit hit;
-      const bool found = world.raycast(f.ctx, world_from_optical.t, d, 400, &hit);
+      const bool found = world.raycast(f.ctx, world_from_optical.t, d, kRange, &hit);
       f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }
@@ -413,7 +414,7 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
       const StaticSample& s = samples[i];
       const Vec3 d = f.ray(u, v);
       Hit hit{s.t, s.normal, s.material};
-      const bool found = (mask[i] && world.cast_objects(f.ctx, world_from_optical.t, d, s.hit ? s.t : 400, &hit)) || s.hit;
+      const bool found = (mask[i] && world.cast_objects(f.ctx, world_from_optical.t, d, s.hit ? s.t : kRange, &hit)) || s.hit;
       f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }
