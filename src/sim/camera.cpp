@@ -142,7 +142,8 @@ struct Frame {
   Rgb haze;
   double gain, noise;
   const uint8_t* gamma = gamma_table().data();
-  const Vec3* dirs = nullptr;  // unit pixel directions in the world, row-major
+  const Vec3* dirs = nullptr;     // unit pixel directions in the world, row-major
+  const Vec3* optical = nullptr;  // the same in the optical frame
 };
 
 // Unit directions in the optical frame; kept per thread for the last
@@ -161,21 +162,25 @@ const Vec3* optical_rays(const Intrinsics& k) {
 }
 
 void Frame::aim() {
-  const Vec3* optical = optical_rays(k);
+  optical = optical_rays(k);
   thread_local std::vector<Vec3> world_dirs;
   world_dirs.resize(static_cast<size_t>(k.width) * k.height);
   for (size_t i = 0; i < world_dirs.size(); ++i) world_dirs[i] = world_from_optical.rotate(optical[i]);
   dirs = world_dirs.data();
 }
 
-// Per pixel, whether any object's bounding sphere can cover it: the
-// pixels outside every object's projected bounds skip the object cast.
-// The bounds are the tangent planes of the sphere through the camera
-// centre, in x and y separately; a sphere reaching behind the image plane
-// marks every pixel.
-void object_mask(const Frame& f, std::vector<uint8_t>* mask) {
+// The pixel rectangle [u0, u1] x [v0, v1] that an object's bounding sphere
+// can cover; only those pixels cast that object. The bounds are the tangent
+// planes of the sphere through the camera centre, in x and y separately; a
+// sphere reaching behind the image plane covers the whole image.
+struct ObjectRect {
+  size_t index;
+  int u0, u1, v0, v1;
+};
+
+std::vector<ObjectRect> object_rects(const Frame& f) {
   const Intrinsics& k = f.k;
-  mask->assign(static_cast<size_t>(k.width) * k.height, 0);
+  std::vector<ObjectRect> rects;
   const Pose optical_from_world = f.world_from_optical.inverse();
   for (size_t i = 0; i < f.world.object_count(); ++i) {
     Vec3 cw;
@@ -183,10 +188,10 @@ void object_mask(const Frame& f, std::vector<uint8_t>* mask) {
     f.world.bound_object(i, &cw, &r);
     r += 0.05;  // margin for rounding at the edge
     const Vec3 c = optical_from_world.apply(cw);
+    if (c.z + r <= 0) continue;  // wholly behind the camera
     if (c.z - r <= 0.05) {
-      if (c.z + r <= 0) continue;  // wholly behind the camera
-      std::fill(mask->begin(), mask->end(), 1);
-      return;
+      rects.push_back({i, 0, k.width - 1, 0, k.height - 1});
+      continue;
     }
     // Pixel interval [lo, hi] covered along one axis by a circle of radius r
     // at (a, z) in the plane of that axis and the optical axis.
@@ -197,12 +202,12 @@ void object_mask(const Frame& f, std::vector<uint8_t>* mask) {
       const double p1 = e1 >= M_PI_2 ? 1e9 : centre + focal * std::tan(e1);
       *lo = static_cast<int>(std::max(0.0, std::floor(p0))), *hi = static_cast<int>(std::min(n - 1.0, std::ceil(p1)));
     };
-    int u0, u1, v0, v1;
-    span(c.x, k.fx, k.cx, k.width, &u0, &u1);
-    span(c.y, k.fy, k.cy, k.height, &v0, &v1);
-    for (int v = v0; v <= v1; ++v)
-      for (int u = u0; u <= u1; ++u) (*mask)[static_cast<size_t>(v) * k.width + u] = 1;
+    ObjectRect rect{i, 0, 0, 0, 0};
+    span(c.x, k.fx, k.cx, k.width, &rect.u0, &rect.u1);
+    span(c.y, k.fy, k.cy, k.height, &rect.v0, &rect.v1);
+    if (rect.u0 <= rect.u1 && rect.v0 <= rect.v1) rects.push_back(rect);
   }
+  return rects;
 }
 
 // The static-scene hit of one pixel, cast or filled in. Whether it is
@@ -263,10 +268,12 @@ class Lattice {
     return s;
   }
 
-  // Cosine of pixel (u, v)'s ray to its column's fan horizontal e_s(u).
+  // Cosine of pixel (u, v)'s ray to its column's fan horizontal e_s(u):
+  // sqrt((1 + x^2) / (1 + x^2 + y^2)) for the optical ray (x, y, 1), which
+  // is sqrt(1 - y'^2) for that ray normalised, (x', y', z').
   double fan_cos(int u, int v) const {
-    const double x = (u - f_.k.cx) / f_.k.fx, y = (v - f_.k.cy) / f_.k.fy;
-    return std::sqrt((1 + x * x) / (1 + x * x + y * y));
+    const double y = f_.optical[index(u, v)].y;
+    return std::sqrt(1 - y * y);
   }
 
   // Where pixel (u, v)'s static cast may start: the fan-horizontal reach of
@@ -401,21 +408,35 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   Frame f(spec, world_from_optical, world, lights, segment_hint);
   f.aim();
   rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
-  thread_local std::vector<uint8_t> mask;
-  object_mask(f, &mask);
   thread_local std::vector<StaticSample> samples;
   thread_local std::vector<uint8_t> state;
   Lattice lattice(f, &samples, &state, fans);
   lattice.run();
   if (static_casts) *static_casts = lattice.casts();
+  // Objects, each over its pixel rectangle, in index order (as cast_objects()
+  // takes them), each cast only up to the nearest hit so far.
+  const size_t n = static_cast<size_t>(f.k.width) * f.k.height;
+  thread_local std::vector<Hit> object_hits;
+  thread_local std::vector<uint8_t> object_found;
+  object_hits.resize(n);
+  object_found.assign(n, 0);
+  for (const ObjectRect& r : object_rects(f)) {
+    for (int v = r.v0; v <= r.v1; ++v) {
+      for (int u = r.u0; u <= r.u1; ++u) {
+        const size_t i = static_cast<size_t>(v) * f.k.width + u;
+        const double t_max = object_found[i] ? object_hits[i].t : samples[i].hit ? samples[i].t : kRange;
+        if (world.raycast_object(r.index, world_from_optical.t, f.ray(u, v), t_max, &object_hits[i])) object_found[i] = 1;
+      }
+    }
+  }
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const size_t i = static_cast<size_t>(v) * f.k.width + u;
       const StaticSample& s = samples[i];
       const Vec3 d = f.ray(u, v);
-      Hit hit{s.t, s.normal, s.material};
-      const bool found = (mask[i] && world.cast_objects(f.ctx, world_from_optical.t, d, s.hit ? s.t : kRange, &hit)) || s.hit;
-      f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
+      const bool found = object_found[i] || s.hit;
+      const Hit hit = object_found[i] ? object_hits[i] : Hit{s.t, s.normal, s.material};
+      f.expose(f.radiance(found, hit, d), rng, rgb->data() + i * 3);
     }
   }
 }

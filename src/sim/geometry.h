@@ -18,6 +18,8 @@ inline Vec3 operator*(Vec3 a, double s) { return {s * a.x, s * a.y, s * a.z}; }
 inline double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 inline Vec3 cross(Vec3 a, Vec3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
+// Componentwise 1 / a; a zero component gives an infinity of its sign (IEEE).
+inline Vec3 reciprocal(Vec3 a) { return {1.0 / a.x, 1.0 / a.y, 1.0 / a.z}; }
 inline Vec3 normalized(Vec3 a) {
   const double n = norm(a);
   return n > 0 ? (1.0 / n) * a : a;

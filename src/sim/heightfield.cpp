@@ -32,18 +32,18 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
   const double ddx = std::abs(igx), ddy = std::abs(igy);
   double nx_t = dgx != 0 ? (dgx > 0 ? ix + 1 - gx : ix - gx) * igx : kInf;
   double ny_t = dgy != 0 ? (dgy > 0 ? iy + 1 - gy : iy - gy) * igy : kInf;
+  // The step picks its axis by selects, not a branch: which axis comes next
+  // follows the ray's slope in a pattern a branch predictor cannot learn.
+  // Leaving the grid on either axis ends the walk through one unsigned test.
   double t = t0;
   while (t < t1) {
     const double tn = std::min({nx_t, ny_t, t1});
     if (visit(ix, iy, t, tn)) return true;
     t = tn;
-    if (nx_t <= ny_t) {
-      ix += sx, nx_t += ddx;
-      if (ix < 0 || ix >= n_x) break;
-    } else {
-      iy += sy, ny_t += ddy;
-      if (iy < 0 || iy >= n_y) break;
-    }
+    const bool step_x = nx_t <= ny_t;
+    ix += step_x ? sx : 0, iy += step_x ? 0 : sy;
+    nx_t += step_x ? ddx : 0.0, ny_t += step_x ? 0.0 : ddy;
+    if (static_cast<unsigned>(ix) >= static_cast<unsigned>(n_x) || static_cast<unsigned>(iy) >= static_cast<unsigned>(n_y)) break;
   }
   return false;
 }
@@ -52,6 +52,15 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
 bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
   if (d == 0) return o >= lo && o <= hi;
   double a = (lo - o) / d, b = (hi - o) / d;
+  if (a > b) std::swap(a, b);
+  *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
+  return *t0 <= *t1;
+}
+
+// clip() with inv_d = 1 / d given.
+bool clip_inv(double o, double d, double inv_d, double lo, double hi, double* t0, double* t1) {
+  if (d == 0) return o >= lo && o <= hi;
+  double a = (lo - o) * inv_d, b = (hi - o) * inv_d;
   if (a > b) std::swap(a, b);
   *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
   return *t0 <= *t1;
@@ -69,9 +78,10 @@ bool clip_cells(double g, double dg, double ig, double hi, double* t0, double* t
 }  // namespace
 
 Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, float fill)
-    : x0_(x0), y0_(y0), cell_(cell), nx_(nx), ny_(ny), h_(static_cast<size_t>(nx) * ny, fill) {
+    : x0_(x0), y0_(y0), cell_(cell), inv_cell_(1.0 / cell), nx_(nx), ny_(ny), h_(static_cast<size_t>(nx) * ny, fill) {
   tx_ = (nx_ - 1 + kTile - 1) / kTile;
   ty_ = (ny_ - 1 + kTile - 1) / kTile;
+  cell_max_.assign(h_.size(), fill);
   tile_max_.assign(static_cast<size_t>(tx_) * ty_, fill);
   sx_ = (tx_ + kSuper - 1) / kSuper, sy_ = (ty_ + kSuper - 1) / kSuper;
   super_max_.assign(static_cast<size_t>(sx_) * sy_, fill);
@@ -84,6 +94,9 @@ void Heightfield::update_tiles() {
 }
 
 void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
+  for (int j = std::max(0, j0 - 1); j <= std::min(ny_ - 2, j1); ++j)
+    for (int i = std::max(0, i0 - 1); i <= std::min(nx_ - 2, i1); ++i)
+      cell_max_[static_cast<size_t>(j) * nx_ + i] = std::max(std::max(at(i, j), at(i + 1, j)), std::max(at(i, j + 1), at(i + 1, j + 1)));
   const int a0 = std::max(0, (i0 - 1) / kTile), a1 = std::min(tx_ - 1, i1 / kTile);
   const int b0 = std::max(0, (j0 - 1) / kTile), b1 = std::min(ty_ - 1, j1 / kTile);
   for (int b = b0; b <= b1; ++b) {
@@ -113,37 +126,36 @@ void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
 }
 
 double Heightfield::height(double x, double y) const {
-  const double gx = std::clamp((x - x0_) / cell_, 0.0, nx_ - 1.000001);
-  const double gy = std::clamp((y - y0_) / cell_, 0.0, ny_ - 1.000001);
+  const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
+  const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);
   const int i = static_cast<int>(gx), j = static_cast<int>(gy);
   const double u = gx - i, v = gy - j;
   return (1 - v) * ((1 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1 - u) * at(i, j + 1) + u * at(i + 1, j + 1));
 }
 
 void Heightfield::gradient(double x, double y, double* dhdx, double* dhdy) const {
-  const double gx = std::clamp((x - x0_) / cell_, 0.0, nx_ - 1.000001);
-  const double gy = std::clamp((y - y0_) / cell_, 0.0, ny_ - 1.000001);
+  const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
+  const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);
   const int i = static_cast<int>(gx), j = static_cast<int>(gy);
   const double u = gx - i, v = gy - j;
   const double h00 = at(i, j), h10 = at(i + 1, j), h01 = at(i, j + 1), h11 = at(i + 1, j + 1);
-  *dhdx = ((h10 - h00) + (h00 - h10 - h01 + h11) * v) / cell_;
-  *dhdy = ((h01 - h00) + (h00 - h10 - h01 + h11) * u) / cell_;
+  *dhdx = ((h10 - h00) + (h00 - h10 - h01 + h11) * v) * inv_cell_;
+  *dhdy = ((h01 - h00) + (h00 - h10 - h01 + h11) * u) * inv_cell_;
 }
 
-Heightfield::CellRay Heightfield::cell_ray(const Vec3& o, const Vec3& d) const {
-  const double inv = 1.0 / cell_;
+Heightfield::CellRay Heightfield::cell_ray(const Vec3& o, const Vec3& d, const Vec3& inv_d) const {
+  const double inv = inv_cell_;
   CellRay r;
   r.gx = (o.x - x0_) * inv, r.gy = (o.y - y0_) * inv, r.dgx = d.x * inv, r.dgy = d.y * inv;
-  r.igx = r.dgx != 0 ? 1.0 / r.dgx : kInf, r.igy = r.dgy != 0 ? 1.0 / r.dgy : kInf;
+  r.igx = d.x != 0 ? cell_ * inv_d.x : kInf, r.igy = d.y != 0 ? cell_ * inv_d.y : kInf;
   r.inv_cell = inv;
   return r;
 }
 
 bool Heightfield::hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
                            double* t, Vec3* normal) const {
-  const float* row = h_.data() + static_cast<size_t>(j) * nx_ + i;
   const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-  if (zmin > std::max(std::max(row[0], row[1]), std::max(row[nx_], row[nx_ + 1]))) return false;  // passes above
+  if (zmin > cell_max_[static_cast<size_t>(j) * nx_ + i]) return false;  // passes above
   return solve_cell(i, j, o, d, r, ta, tb, t, normal);
 }
 
@@ -196,8 +208,13 @@ bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, const Cel
 }
 
 bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const {
+  return raycast(o, d, reciprocal(d), t_min, t_max, t, normal);
+}
+
+bool Heightfield::raycast(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t,
+                          Vec3* normal) const {
   if (empty()) return false;
-  const CellRay r = cell_ray(o, d);
+  const CellRay r = cell_ray(o, d, inv_d);
   double t0 = t_min, t1 = t_max;
   // The footprint in cell units, by the inverses the walk needs anyway.
   if (!clip_cells(r.gx, r.dgx, r.igx, nx_ - 1, &t0, &t1) || !clip_cells(r.gy, r.dgy, r.igy, ny_ - 1, &t0, &t1))
@@ -206,7 +223,7 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
   if (d.z == 0) {
     if (o.z > max_) return false;
   } else {
-    const double a = (max_ - o.z) / d.z;
+    const double a = (max_ - o.z) * inv_d.z;
     (d.z > 0 ? t1 : t0) = d.z > 0 ? std::min(t1, a) : std::max(t0, a);
     if (t0 > t1) return false;
   }
@@ -225,12 +242,21 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_m
              });
 }
 
+bool Heightfield::footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t0,
+                            double* t1) const {
+  double a = t_min, b = t_max;
+  if (empty() || !clip_inv(o.x, d.x, inv_d.x, x0_, x1(), &a, &b) || !clip_inv(o.y, d.y, inv_d.y, y0_, y1(), &a, &b))
+    return false;
+  *t0 = a, *t1 = b;
+  return true;
+}
+
 bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t,
                                     Vec3* normal) const {
   if (empty()) return false;
   double t0 = t_min, t1 = t_max;
   if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
-  const CellRay r = cell_ray(o, d);
+  const CellRay r = cell_ray(o, d, reciprocal(d));
   return dda(r.gx, r.gy, r.dgx, r.dgy, r.igx, r.igy, t0, t1, nx_ - 1, ny_ - 1,
              [&](int i, int j, double ca, double cb) { return hit_cell(i, j, o, d, r, ca, cb, t, normal); });
 }

@@ -56,6 +56,15 @@ class Heightfield {
   // First intersection of o + t d (t in [t_min, t_max]) with the surface
   // over the grid's footprint; fills *t and the unit surface normal.
   bool raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
+  // The same with inv_d = reciprocal(d) given, for a caller casting one ray
+  // against several grids.
+  bool raycast(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t,
+               Vec3* normal) const;
+  // The stretch [*t0, *t1] of [t_min, t_max] over which o + t d lies over the
+  // grid's footprint; false (and *t0, *t1 untouched) when there is none.
+  // inv_d = reciprocal(d).
+  bool footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t0,
+                 double* t1) const;
   // The same intersection by a plain DDA over every cell the ray crosses
   // (no tiles, no bounds): the reference the tests hold raycast() to.
   bool raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
@@ -67,7 +76,7 @@ class Heightfield {
   struct CellRay {
     double gx, gy, dgx, dgy, igx, igy, inv_cell;
   };
-  CellRay cell_ray(const Vec3& o, const Vec3& d) const;
+  CellRay cell_ray(const Vec3& o, const Vec3& d, const Vec3& inv_d) const;
   // The walk's per-cell and per-tile tests are inlined into it; only the
   // exact patch solve is a call.
   [[gnu::always_inline]] inline bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
@@ -75,13 +84,14 @@ class Heightfield {
   bool solve_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb, double* t,
                   Vec3* normal) const;
 
-  double x0_ = 0, y0_ = 0, cell_ = 1;
+  double x0_ = 0, y0_ = 0, cell_ = 1, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
   [[gnu::always_inline]] inline bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
                                               double tb, double* t, Vec3* normal) const;
   int tx_ = 0, ty_ = 0;  // tiles along x and y
   int sx_ = 0, sy_ = 0;  // super-tiles
   std::vector<float> h_;
+  std::vector<float> cell_max_;  // highest corner of cell (i, j) at j * nx + i
   std::vector<float> tile_max_;
   std::vector<float> super_max_;
   double max_ = 0;

@@ -61,12 +61,17 @@ void build_terrain(World& w, Rng& rng) {
 void build_pile(World& w, Rng& rng, double px, double py, double radius) {
   const double ridge = rng.uniform(1.5, 5.0), cap = rng.uniform(3.8, 5.0);
   w.pile_repose = rng.uniform(0.58, 0.70);
-  const double half = radius + ridge + 1.0, cell = 0.25;
-  const int n = static_cast<int>(2 * half / cell) + 1;
-  w.pile = Heightfield(px - half, py - half, cell, n, n);
+  const double half = radius + ridge + 1.0, cell = 0.5 * w.terrain.cell();
+  // The corner on a terrain vertex at or below (px - half, py - half): every
+  // pile cell is a quarter of a terrain cell, so where no material lies the
+  // pile is the terrain exactly; one terrain cell more keeps [p - half, p + half] covered.
+  const int n = static_cast<int>((2 * half + w.terrain.cell()) / cell) + 1;
+  const double x0 = w.terrain.x0() + std::floor((px - half - w.terrain.x0()) / w.terrain.cell()) * w.terrain.cell();
+  const double y0 = w.terrain.y0() + std::floor((py - half - w.terrain.y0()) / w.terrain.cell()) * w.terrain.cell();
+  w.pile = Heightfield(x0, y0, cell, n, n);
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
-      const double x = px - half + i * cell, y = py - half + j * cell;
+      const double x = x0 + i * cell, y = y0 + j * cell;
       const double dy = std::max(0.0, std::abs(y - py) - ridge);
       const double dist = std::hypot(x - px, dy);
       const double material = std::min(cap, std::max(0.0, (radius - dist) * std::tan(w.pile_repose)));

@@ -54,7 +54,10 @@ double reflectivity(Material m) {
 }
 
 bool ray_box(const Box& b, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) {
-  const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+  return ray_box(b, std::cos(b.yaw), std::sin(b.yaw), o, d, t_min, t_max, hit);
+}
+
+bool ray_box(const Box& b, double c, double s, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) {
   const Vec3 p = o - b.centre;
   const double lo[3] = {c * p.x + s * p.y, -s * p.x + c * p.y, p.z};
   const double ld[3] = {c * d.x + s * d.y, -s * d.x + c * d.y, d.z};
@@ -125,6 +128,8 @@ bool ray_cylinder(const Cylinder& cy, const Vec3& o, const Vec3& d, double t_min
 }
 
 void World::finalize() {
+  box_cos.clear(), box_sin.clear();
+  for (const Box& b : boxes) box_cos.push_back(std::cos(b.yaw)), box_sin.push_back(std::sin(b.yaw));
   if (!terrain.empty()) terrain.update_tiles();
   if (!pile.empty()) pile.update_tiles();
   rasterise_layer();
@@ -175,7 +180,7 @@ void World::bound_object(size_t index, Vec3* centre, double* radius) const {
 }
 
 bool World::raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
-  if (index < boxes.size()) return ray_box(boxes[index], o, d, 0, t_max, hit);
+  if (index < boxes.size()) return ray_box(boxes[index], box_cos[index], box_sin[index], o, d, 0, t_max, hit);
   index -= boxes.size();
   if (index < spheres.size()) return ray_sphere(spheres[index], o, d, 0, t_max, hit);
   return ray_cylinder(cylinders[index - spheres.size()], o, d, 0, t_max, hit);
@@ -232,16 +237,21 @@ bool World::raycast_static(const Vec3& o, const Vec3& d, double t_min, double t_
   bool found = false;
   double t;
   Vec3 n;
-  // The pile first: it is small and near the machine, so a ray that meets
-  // it stops the longer terrain walk there. On a tie the pile wins (its
-  // bare-ground cells resample the terrain at its finer cell size).
-  if (!pile.empty() && pile.raycast(o, d, t_min, t_max, &t, &n)) {
+  // The ray's stretch [p0, p1] over the pile's footprint, where the pile is
+  // the whole surface: the terrain is cast only before and after it.
+  const Vec3 inv_d = reciprocal(d);  // once for both grids
+  double p0 = t_max, p1 = t_max;
+  if (!pile.empty() && pile.footprint(o, d, inv_d, t_min, t_max, &p0, &p1) && pile.raycast(o, d, inv_d, p0, p1, &t, &n)) {
     const Vec3 p = o + t * d;
     *hit = {t, n, pile_material(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
     t_max = t, found = true;
   }
-  if (!terrain.empty() && terrain.raycast(o, d, t_min, t_max, &t, &n) && (!found || t < t_max)) {
-    *hit = {t, n, Material::Ground}, t_max = t, found = true;
+  if (!terrain.empty()) {
+    if (p0 > t_min && terrain.raycast(o, d, inv_d, t_min, std::min(p0, t_max), &t, &n)) {
+      *hit = {t, n, Material::Ground}, t_max = t, found = true;
+    } else if (!found && p1 < t_max && terrain.raycast(o, d, inv_d, std::max(t_min, p1), t_max, &t, &n)) {
+      *hit = {t, n, Material::Ground}, t_max = t, found = true;
+    }
   }
   if (underground && segment >= 0) {
     Hit h;

@@ -57,6 +57,8 @@ struct Cylinder {
 // Exact first intersections (t in [t_min, t_max]); the tests hold them
 // against hand-solved geometry.
 bool ray_box(const Box& b, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
+// The same with (c, s) = (cos, sin) of b.yaw given.
+bool ray_box(const Box& b, double c, double s, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
 bool ray_sphere(const Sphere& s, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
 bool ray_cylinder(const Cylinder& c, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit);
 
@@ -134,7 +136,11 @@ struct RayContext {
 struct World {
   bool underground = false;
   Heightfield terrain;     // surface scenes; empty underground (floor z = 0)
-  Heightfield pile;        // absolute heights (terrain + material); empty if none
+  // Absolute heights (terrain + material); empty if none. Its vertices sit
+  // on the terrain's vertices and cell midpoints, so over its footprint it
+  // holds the terrain exactly where no material lies, and there the static
+  // scene is the pile alone (the terrain is not cast under it).
+  Heightfield pile;
   double pile_repose = 0.65;  // rad, angle of repose of the material
   Tunnel tunnel;
   std::vector<Box> boxes;
@@ -150,6 +156,7 @@ struct World {
   int layer_nx = 0, layer_ny = 0;
   std::vector<uint8_t> layer_class;
   std::vector<float> layer_top;
+  std::vector<double> box_cos, box_sin;  // of each box's yaw, by finalize()
 
   // Call once after the scene is assembled.
   void finalize();
@@ -196,6 +203,9 @@ struct World {
   // Objects (boxes, then spheres, then cylinders) and a bounding sphere of each.
   size_t object_count() const { return boxes.size() + spheres.size() + cylinders.size(); }
   void bound_object(size_t index, Vec3* centre, double* radius) const;
+  // The nearest hit below t_max on object `index` alone (a camera casts the
+  // pixels of each object's bounds, see camera.cpp).
+  bool raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
 
   // Shaves pile material above z = cut_z inside the rectangle centred at
   // (cx, cy) with the given yaw and half sizes, removing at most max_volume
@@ -204,7 +214,6 @@ struct World {
 
  private:
   bool raycast_static(const Vec3& o, const Vec3& d, double t_min, double t_max, int segment, Hit* hit) const;
-  bool raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   void rasterise_layer();
 };
 

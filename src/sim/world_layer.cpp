@@ -4,6 +4,7 @@
 // slump back to the angle of repose, conserving volume.
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "sim/world.h"
 
@@ -129,16 +130,22 @@ double World::dig(double cx, double cy, double yaw, double half_len, double half
       removed += dh * area;
     }
   }
-  // Slump: material above the repose slope slides to the lower neighbour.
+  // Slump: material above the repose slope slides to the lower neighbour;
+  // only material moves, so no vertex sinks below the ground under it.
   const double max_step = cell * std::tan(pile_repose);
+  const int si0 = std::max(1, i0), si1 = std::min(pile.nx() - 2, i1), sj0 = std::max(1, j0), sj1 = std::min(pile.ny() - 2, j1);
+  std::vector<float> ground;
+  for (int j = sj0; j <= sj1; ++j)
+    for (int i = si0; i <= si1; ++i) ground.push_back(static_cast<float>(ground_height(pile.x0() + i * cell, pile.y0() + j * cell)));
   for (int pass = 0; pass < 4; ++pass) {
-    for (int j = std::max(1, j0); j <= std::min(pile.ny() - 2, j1); ++j) {
-      for (int i = std::max(1, i0); i <= std::min(pile.nx() - 2, i1); ++i) {
+    for (int j = sj0; j <= sj1; ++j) {
+      for (int i = si0; i <= si1; ++i) {
         const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+        const float g = ground[static_cast<size_t>(j - sj0) * (si1 - si0 + 1) + (i - si0)];
         for (int k = 0; k < 4; ++k) {
           const float h = pile.at(i, j), hn = pile.at(i + di[k], j + dj[k]);
-          if (h - hn > max_step) {
-            const float move = static_cast<float>(0.5 * (h - hn - max_step));
+          if (h - hn > max_step && h > g) {
+            const float move = std::min(h - g, static_cast<float>(0.5 * (h - hn - max_step)));
             pile.set(i, j, h - move);
             pile.set(i + di[k], j + dj[k], hn + move);
           }

@@ -194,10 +194,28 @@ TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
 
 // The static cast (pile first, then the terrain up to the pile's hit) is
 // the nearer of the two surfaces' own full casts, the pile on a tie.
+// Over its footprint the pile is the whole static surface (the terrain is
+// not cast under it), which is the nearer of the two surfaces because the
+// pile's grid holds the terrain exactly where no material lies, and material
+// never sinks below the ground, also after digging and slumping.
 TEST(SimRaycast, StaticCastIsTheNearerOfTerrainAndPile) {
   Rng rng(8);
-  const Scene scene = make_loading_scene(rng);
-  const World& w = scene.world;
+  Scene scene = make_loading_scene(rng);
+  World& w = scene.world;
+  Rng dig_rng(3);
+  for (int k = 0; k < 12; ++k)
+    w.dig(scene.site.pile_x - 6 + dig_rng.uniform(-1, 1), scene.site.pile_y + dig_rng.uniform(-3, 3),
+          dig_rng.uniform(-0.5, 0.5), 1.4, 1.3, w.ground_height(scene.site.pile_x, scene.site.pile_y) - 0.5, 2.5);
+  double below = 0;
+  for (int j = 0; j < w.pile.ny(); ++j)
+    for (int i = 0; i < w.pile.nx(); ++i)
+      below = std::max(below, w.ground_height(w.pile.x0() + i * w.pile.cell(), w.pile.y0() + j * w.pile.cell()) - w.pile.at(i, j));
+  EXPECT_LT(below, 1e-5);  // float rounding only
+  Rng point_rng(4);
+  for (int k = 0; k < 20000; ++k) {  // between vertices too: bilinear over a quarter of a terrain cell
+    const double x = point_rng.uniform(w.pile.x0(), w.pile.x1()), y = point_rng.uniform(w.pile.y0(), w.pile.y1());
+    ASSERT_GT(w.pile.height(x, y), w.ground_height(x, y) - 1e-5) << x << " " << y;
+  }
   const RayContext ctx = w.prepare({scene.site.pile_x, scene.site.pile_y, 0}, 80, 0);
   Rng ray_rng(9);
   int pile_hits = 0, terrain_hits = 0;
@@ -215,7 +233,7 @@ TEST(SimRaycast, StaticCastIsTheNearerOfTerrainAndPile) {
     ASSERT_EQ(found, ht || hp) << k;
     if (!found) continue;
     const bool pile_wins = hp && (!ht || tp <= tt);
-    ASSERT_EQ(h.t, pile_wins ? tp : tt) << k;
+    ASSERT_NEAR(h.t, pile_wins ? tp : tt, 1e-3) << k;
     pile_hits += pile_wins, terrain_hits += !pile_wins;
   }
   EXPECT_GT(pile_hits, 2000);
