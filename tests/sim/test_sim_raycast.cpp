@@ -97,7 +97,8 @@ TEST(SimRaycast, HeightfieldTilesEqualEveryCellWalk) {
       if (k % 50 == 0) d = k % 100 ? Vec3{0, 0, -1} : normalized({1, 0, -0.1});  // axis-aligned cases
       double ta = 0, tb = 0;
       Vec3 na, nb;
-      const bool ha = h.raycast(o, d, 0, 400, &ta, &na), hb = h.raycast_reference(o, d, 0, 400, &tb, &nb);
+      const double t_min = k % 3 ? 0.0 : rng.uniform(0, 60);  // a walk may start anywhere along the ray (fans)
+      const bool ha = h.raycast(o, d, t_min, 400, &ta, &na), hb = h.raycast_reference(o, d, t_min, 400, &tb, &nb);
       ASSERT_EQ(ha, hb) << what << " ray " << k;
       if (!ha) continue;
       ++hits;
