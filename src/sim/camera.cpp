@@ -53,7 +53,15 @@ Rgb sky(const Vec3& d, const Vec3& sun) {
   return c;
 }
 
-Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Spot>& lights) {
+// A spot with what shading needs of it per pixel worked out once a frame.
+struct Lamp {
+  Vec3 position, direction;
+  double cos_half, cos_half2;  // cone half-angle cosine and its square
+  double ramp;                 // 3 / (1 - cos_half): the cone's soft edge
+  double power;
+};
+
+Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Lamp>& lights) {
   Rgb a = albedo(h.material, w.underground);
   // 25 cm value-noise texture on two axes chosen by the normal.
   const bool vertical = std::abs(h.normal.z) < 0.7;
@@ -64,18 +72,19 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Spot>& 
     light = 0.30 * (0.6 + 0.4 * h.normal.z) + 0.95 * std::max(0.0, dot(h.normal, w.sun_dir));
   } else {
     light = 0.01;
-    for (const Spot& s : lights) {
+    for (const Lamp& s : lights) {
       const Vec3 l = s.position - p;
       const double r2 = dot(l, l), along = -dot(l, s.direction);  // along = axis * r
       // Outside the cone (axis <= cos_half) without the square root, for the
       // many points a spot does not reach.
-      if (s.cos_half >= 0 && (along <= 0 || along * along <= s.cos_half * s.cos_half * r2)) continue;
-      const double r = std::sqrt(r2);
-      const Vec3 ln = (1.0 / r) * l;
-      const double axis = along / r;
+      if (s.cos_half >= 0 && (along <= 0 || along * along <= s.cos_half2 * r2)) continue;
+      // Irradiance power * cone * max(0, n.l / r) / (r^2 + 1): one division,
+      // inv = 1 / (r (r^2 + 1)), serves it and axis = along / r.
+      const double inv = 1.0 / (std::sqrt(r2) * (r2 + 1.0));
+      const double axis = along * (r2 + 1.0) * inv;
       if (axis <= s.cos_half) continue;
-      const double cone = std::min(1.0, (axis - s.cos_half) / (1 - s.cos_half) * 3);
-      light += s.power * cone * std::max(0.0, dot(h.normal, ln)) / (r2 + 1.0);
+      const double cone = std::min(1.0, (axis - s.cos_half) * s.ramp);
+      light += s.power * cone * std::max(0.0, dot(h.normal, l)) * inv;
     }
   }
   return {a.r * tex * light, a.g * tex * light, a.b * tex * light};
@@ -92,10 +101,11 @@ bool spot_behind_camera(const Spot& s, const Pose& world_from_optical) {
 
 namespace {
 
-std::vector<Spot> spots_in_view(const std::vector<Spot>& lights, const Pose& world_from_optical) {
-  std::vector<Spot> out;
+std::vector<Lamp> spots_in_view(const std::vector<Spot>& lights, const Pose& world_from_optical) {
+  std::vector<Lamp> out;
   for (const Spot& s : lights)
-    if (!spot_behind_camera(s, world_from_optical)) out.push_back(s);
+    if (!spot_behind_camera(s, world_from_optical))
+      out.push_back({s.position, s.direction, s.cos_half, s.cos_half * s.cos_half, 3 / (1 - s.cos_half), s.power});
   return out;
 }
 
@@ -137,7 +147,7 @@ struct Frame {
   Intrinsics k;
   Pose world_from_optical;
   const World& world;
-  std::vector<Spot> lights;  // those that can light what this camera sees
+  std::vector<Lamp> lights;  // those that can light what this camera sees
   RayContext ctx;
   Rgb haze;
   double gain, noise;
