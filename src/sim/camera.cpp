@@ -113,7 +113,7 @@ std::vector<Lamp> spots_in_view(const std::vector<Spot>& lights, const Pose& wor
 struct Frame {
   Frame(const CameraSpec& spec, const Pose& pose, const World& w, const std::vector<Spot>& l, int segment_hint)
       : k(camera_intrinsics(spec)), world_from_optical(pose), world(w), lights(spots_in_view(l, pose)),
-        ctx(w.prepare(pose.t, 300, segment_hint)),
+        ctx(w.prepare_static(pose.t, segment_hint)),
         haze(w.underground ? Rgb{0.02, 0.02, 0.02} : Rgb{0.74, 0.71, 0.64}),
         gain(spec.gain), noise(spec.noise * spec.gain / 255.0) {}
 
@@ -148,7 +148,7 @@ struct Frame {
   Pose world_from_optical;
   const World& world;
   std::vector<Lamp> lights;  // those that can light what this camera sees
-  RayContext ctx;
+  RayContext ctx;  // for the static cast (segment); objects go by pixel rectangles
   Rgb haze;
   double gain, noise;
   const uint8_t* gamma = gamma_table().data();
@@ -402,11 +402,12 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
   Frame f(spec, world_from_optical, world, lights, segment_hint);
   f.aim();
   rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
+  const RayContext ctx = world.prepare(world_from_optical.t, kRange, segment_hint);  // with the object bins
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const Vec3 d = f.ray(u, v);
       Hit hit;
-      const bool found = world.raycast(f.ctx, world_from_optical.t, d, kRange, &hit);
+      const bool found = world.raycast(ctx, world_from_optical.t, d, kRange, &hit);
       f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }

@@ -186,6 +186,13 @@ bool World::raycast_object(size_t index, const Vec3& o, const Vec3& d, double t_
   return ray_cylinder(cylinders[index - spheres.size()], o, d, 0, t_max, hit);
 }
 
+RayContext World::prepare_static(const Vec3& origin, int segment_hint) const {
+  RayContext ctx;
+  ctx.origin = origin;
+  if (underground) ctx.segment = tunnel.locate(origin.x, origin.y, segment_hint);
+  return ctx;
+}
+
 RayContext World::prepare(const Vec3& origin, double range, int segment_hint) const {
   RayContext ctx;
   ctx.origin = origin;

@@ -171,6 +171,9 @@ struct World {
   void classify(double x, double y, int segment_hint, double* ground, double* top, Material* cls) const;
 
   RayContext prepare(const Vec3& origin, double range, int segment_hint) const;
+  // A context for cast_static() alone (no object bins): the cameras, which
+  // cast objects over their pixel rectangles instead.
+  RayContext prepare_static(const Vec3& origin, int segment_hint) const;
   bool raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   // The two halves of raycast(): the static scene (terrain, pile, tunnel),
   // and the objects of the ray's azimuth bin nearer than t_max. raycast()
