@@ -48,16 +48,8 @@ bool dda(double gx, double gy, double dgx, double dgy, double igx, double igy, d
   return false;
 }
 
-// Clips [t0, t1] to the slab lo <= o + t d <= hi; false when empty.
-bool clip(double o, double d, double lo, double hi, double* t0, double* t1) {
-  if (d == 0) return o >= lo && o <= hi;
-  double a = (lo - o) / d, b = (hi - o) / d;
-  if (a > b) std::swap(a, b);
-  *t0 = std::max(*t0, a), *t1 = std::min(*t1, b);
-  return *t0 <= *t1;
-}
-
-// clip() with inv_d = 1 / d given.
+// Clips [t0, t1] to the slab lo <= o + t d <= hi, with inv_d = 1 / d given;
+// false when empty.
 bool clip_inv(double o, double d, double inv_d, double lo, double hi, double* t0, double* t1) {
   if (d == 0) return o >= lo && o <= hi;
   double a = (lo - o) * inv_d, b = (hi - o) * inv_d;
@@ -66,7 +58,7 @@ bool clip_inv(double o, double d, double inv_d, double lo, double hi, double* t0
   return *t0 <= *t1;
 }
 
-// clip() for a grid axis in cell units, [0, hi], with ig = 1 / dg.
+// clip_inv() for a grid axis in cell units, [0, hi], with ig = 1 / dg.
 bool clip_cells(double g, double dg, double ig, double hi, double* t0, double* t1) {
   if (dg == 0) return g >= 0 && g <= hi;
   double a = -g * ig, b = (hi - g) * ig;
@@ -254,9 +246,10 @@ bool Heightfield::footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, dou
 bool Heightfield::raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t,
                                     Vec3* normal) const {
   if (empty()) return false;
+  const Vec3 inv_d = reciprocal(d);
   double t0 = t_min, t1 = t_max;
-  if (!clip(o.x, d.x, x0_, x1(), &t0, &t1) || !clip(o.y, d.y, y0_, y1(), &t0, &t1)) return false;
-  const CellRay r = cell_ray(o, d, reciprocal(d));
+  if (!clip_inv(o.x, d.x, inv_d.x, x0_, x1(), &t0, &t1) || !clip_inv(o.y, d.y, inv_d.y, y0_, y1(), &t0, &t1)) return false;
+  const CellRay r = cell_ray(o, d, inv_d);
   return dda(r.gx, r.gy, r.dgx, r.dgy, r.igx, r.igy, t0, t1, nx_ - 1, ny_ - 1,
              [&](int i, int j, double ca, double cb) { return hit_cell(i, j, o, d, r, ca, cb, t, normal); });
 }

@@ -60,14 +60,14 @@ class Heightfield {
   // against several grids.
   bool raycast(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t,
                Vec3* normal) const;
+  // The same intersection by a plain DDA over every cell the ray crosses
+  // (no tiles, no bounds): the reference the tests hold raycast() to.
+  bool raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
   // The stretch [*t0, *t1] of [t_min, t_max] over which o + t d lies over the
   // grid's footprint; false (and *t0, *t1 untouched) when there is none.
   // inv_d = reciprocal(d).
   bool footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t0,
                  double* t1) const;
-  // The same intersection by a plain DDA over every cell the ray crosses
-  // (no tiles, no bounds): the reference the tests hold raycast() to.
-  bool raycast_reference(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const;
 
  private:
   // A ray in cell units: origin (gx, gy) relative to vertex (0, 0), cells
