@@ -177,8 +177,10 @@ struct World {
   bool raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   // The two halves of raycast(): the static scene (terrain, pile, tunnel),
   // and the objects of the ray's azimuth bin nearer than t_max. raycast()
-  // is cast_static() followed by cast_objects() up to the static hit; the
-  // cameras call them apart (sensors.cpp).
+  // is cast_static() followed by cast_objects() up to the static hit. The
+  // lidar calls them apart (sensors.cpp, its static casts bounded by fans);
+  // the cameras call cast_static() alone and cast objects over each one's
+  // pixel rectangle (camera.cpp).
   bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
   // The same from t_min on, for a heightfield scene (fan_slope() finite)
   // where a lower ray of a fan bounds where this one can first hit; the
