@@ -1,7 +1,8 @@
 // Simulator throughput: simulated seconds per wall second on ONE core for
 // the demo and paper presets, loading and driving, with the per-stage split
-// (world step incl. operator, lidar, cameras + JPEG, BEV ground truth,
-// recording = CDR encode + MCAP/zstd write). Reference measured in the same
+// (world step incl. operator and the small streams' messages, lidar,
+// cameras + JPEG, BEV ground truth, recording = the sensor messages' CDR
+// encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
 // (World::raycast_all), in rays per second.
 //   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]

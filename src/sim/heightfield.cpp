@@ -117,14 +117,6 @@ void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
   max_slope_ = std::max(max_slope_, (static_cast<double>(step_x) + step_y) / cell_);
 }
 
-double Heightfield::height(double x, double y) const {
-  const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
-  const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);
-  const int i = static_cast<int>(gx), j = static_cast<int>(gy);
-  const double u = gx - i, v = gy - j;
-  return (1 - v) * ((1 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1 - u) * at(i, j + 1) + u * at(i + 1, j + 1));
-}
-
 void Heightfield::gradient(double x, double y, double* dhdx, double* dhdy) const {
   const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
   const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);

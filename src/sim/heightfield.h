@@ -11,6 +11,7 @@
 // do the same at 32 m for camera rays running out towards the horizon.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -48,8 +49,15 @@ class Heightfield {
   // update_tiles() only raises it, so it stays a bound after digging.
   double max_slope() const { return max_slope_; }
 
-  // Bilinear height at (x, y); positions outside the grid take the nearest edge value.
-  double height(double x, double y) const;
+  // Bilinear height at (x, y); positions outside the grid take the nearest
+  // edge value. Inline: the BEV labels call it twice per cell.
+  double height(double x, double y) const {
+    const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
+    const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);
+    const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+    const double u = gx - i, v = gy - j;
+    return (1 - v) * ((1 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1 - u) * at(i, j + 1) + u * at(i + 1, j + 1));
+  }
   // Gradient (dh/dx, dh/dy) of the bilinear surface at (x, y).
   void gradient(double x, double y, double* dhdx, double* dhdy) const;
 

@@ -40,6 +40,13 @@ struct CpuClock {
   }
 };
 double seconds_since(double t0) { return CpuClock::now() - t0; }
+// Ends one timed stage and starts the next on a single clock read: adds the
+// time since *t0 to *stage and moves *t0 to now.
+void split(double* t0, double* stage) {
+  const double t1 = CpuClock::now();
+  *stage += t1 - *t0;
+  *t0 = t1;
+}
 
 struct Snapshot {
   Pose base, front;
@@ -319,7 +326,6 @@ void SequenceRun::control_tick(int64_t ms) {
   command_ = operator_.act(machine_, scene_.world, ms * 1e-3, 0.04);
   machine_.interact(scene_.world, 0.04);
   check_collision();
-  auto t0 = CpuClock::now();
   io::msg::LoaderCommand c;
   c.header = header(ns(ms), "base_link");
   c.vx = command_.vx, c.articulation = command_.articulation;
@@ -329,7 +335,6 @@ void SequenceRun::control_tick(int64_t ms) {
     prompt_ = std::move(p);
     emit(kPrompt, clocks_[kPrompt], ns(ms), ns(ms), io::msg::String{prompt_});
   }
-  result_.times.recording += seconds_since(t0);
 }
 
 void SequenceRun::check_collision() {
@@ -347,7 +352,6 @@ void SequenceRun::check_collision() {
 }
 
 void SequenceRun::handle_events(int64_t ms) {
-  using clock = CpuClock;
   for (int which = 0; which < 2; ++which) {
     StreamClock& c = clocks_[which ? kLidarRear : kLidarFront];
     const int64_t sweep_ms = std::llround(1000.0 / preset_.lidar_front.rate_hz);
@@ -361,11 +365,9 @@ void SequenceRun::handle_events(int64_t ms) {
     StreamClock& c = clocks_[which ? kCameraRear : kCameraFront];
     if (ms == c.next_ms) record_camera(which, ms), c.advance();
   }
-  // The small streams are timed together, and only on steps where one is due.
-  bool due = false;
-  for (int topic : {kImuFront, kImuRear, kImuCab, kOdom, kJoints, kInfoFront, kInfoRear}) due |= ms == clocks_[topic].next_ms;
-  if (!due) return;
-  const double t0 = clock::now();
+  // The small streams are not timed: they are due on most steps, and two
+  // clock reads (system calls) per due step would cost about a third of
+  // what they measure. Their time counts as the world step's.
   for (int which = 0; which < 3; ++which) {
     StreamClock& c = clocks_[kImuFront + which];
     if (ms == c.next_ms) record_imu(which, ms), c.advance();
@@ -373,7 +375,6 @@ void SequenceRun::handle_events(int64_t ms) {
   for (int topic : {kOdom, kJoints, kInfoFront, kInfoRear}) {
     if (ms == clocks_[topic].next_ms) record_state(topic, ms), clocks_[topic].advance();
   }
-  result_.times.recording += seconds_since(t0);
 }
 
 void SequenceRun::record_static() {
@@ -402,8 +403,7 @@ void SequenceRun::record_lidar(int which, int64_t start_ms) {
   };
   auto t0 = CpuClock::now();
   lidar_sweep(spec, scene_.world, pose_at, 0, lidar_rng_[which], &points_);
-  result_.times.lidar += seconds_since(t0);
-  t0 = CpuClock::now();
+  split(&t0, &result_.times.lidar);
   io::msg::PointCloud2 cloud = io::make_point_cloud(
       {{"x"}, {"y"}, {"z"}, {"intensity"}, {"t"}, {"ring", io::msg::PointField::UINT16}},
       static_cast<uint32_t>(points_.size()));
@@ -441,21 +441,22 @@ void SequenceRun::record_bev(int64_t start_ms) {
   const Vec3 ex = world_from_lidar.R.column(0), ey = world_from_lidar.R.column(1);
   const Vec3 row_z{lidar_from_world.R.m[2][0], lidar_from_world.R.m[2][1], lidar_from_world.R.m[2][2]};
   const double tz = lidar_from_world.t.z;
+  std::vector<double> px(nx), py(nx), ground(nx), top(nx);
+  std::vector<Material> cls(nx);
   for (int iy = 0; iy < ny; ++iy) {
     const double ly = b.y_min + (iy + 0.5) * b.resolution;
-    for (int ix = 0; ix < nx; ++ix, out += 3) {
+    for (int ix = 0; ix < nx; ++ix) {
       const double lx = b.x_min + (ix + 0.5) * b.resolution;
-      const double px = world_from_lidar.t.x + lx * ex.x + ly * ey.x, py = world_from_lidar.t.y + lx * ex.y + ly * ey.y;
-      double ground, top;
-      Material cls;
-      scene_.world.classify(px, py, -1, &ground, &top, &cls);
-      out[0] = static_cast<float>(row_z.x * px + row_z.y * py + row_z.z * ground + tz);
-      out[1] = top - ground > 0.3 ? 1.f : 0.f;
-      out[2] = static_cast<float>(static_cast<int>(cls));
+      px[ix] = world_from_lidar.t.x + lx * ex.x + ly * ey.x, py[ix] = world_from_lidar.t.y + lx * ex.y + ly * ey.y;
+    }
+    scene_.world.classify_many(nx, px.data(), py.data(), ground.data(), top.data(), cls.data());
+    for (int ix = 0; ix < nx; ++ix, out += 3) {
+      out[0] = static_cast<float>(row_z.x * px[ix] + row_z.y * py[ix] + row_z.z * ground[ix] + tz);
+      out[1] = top[ix] - ground[ix] > 0.3 ? 1.f : 0.f;
+      out[2] = static_cast<float>(static_cast<int>(cls[ix]));
     }
   }
-  result_.times.bev += seconds_since(t0);
-  t0 = CpuClock::now();
+  split(&t0, &result_.times.bev);
   emit(kBev, clocks_[kBev], ns(start_ms), ns(start_ms), img);
   result_.times.recording += seconds_since(t0);
 }
@@ -484,8 +485,7 @@ void SequenceRun::record_camera(int which, int64_t ms) {
   img.header = header(ns(ms), which ? "camera_rear" : "camera_front");
   img.format = "jpeg";
   img.data = io::encode_jpeg(pixels_.data(), spec.width, spec.height, spec.jpeg_quality);
-  result_.times.cameras += seconds_since(t0);
-  t0 = CpuClock::now();
+  split(&t0, &result_.times.cameras);
   emit(which ? kCameraRear : kCameraFront, clocks_[which ? kCameraRear : kCameraFront], ns(ms), ns(ms), img);
   result_.times.recording += seconds_since(t0);
 }

@@ -34,8 +34,9 @@ struct SimOptions {
 };
 
 struct StageTimes {
-  // CPU seconds of the simulating thread; world = machine, operator and
-  // control tick (the main loop less the other stages).
+  // CPU seconds of the simulating thread; world = machine, operator,
+  // control tick and the small streams (IMU, odometry, joints, command,
+  // camera info: the main loop less the other stages).
   double world = 0, lidar = 0, cameras = 0, bev = 0, recording = 0;
 };
 

@@ -130,6 +130,13 @@ bool ray_cylinder(const Cylinder& cy, const Vec3& o, const Vec3& d, double t_min
 void World::finalize() {
   box_cos.clear(), box_sin.clear();
   for (const Box& b : boxes) box_cos.push_back(std::cos(b.yaw)), box_sin.push_back(std::sin(b.yaw));
+  object_spheres.clear();
+  for (size_t i = 0; i < object_count(); ++i) {
+    Vec3 c;
+    double r;
+    bound_object(i, &c, &r);
+    object_spheres.push_back({c.x, c.y, c.z, (r + 1e-3) * (r + 1e-3)});
+  }
   if (!terrain.empty()) terrain.update_tiles();
   if (!pile.empty()) pile.update_tiles();
   rasterise_layer();
@@ -152,7 +159,7 @@ void World::classify(double x, double y, int /*segment_hint*/, double* ground, d
   *ground = g;
   *top = g + m;
   *cls = m > 0.05 ? Material::Pile : Material::Ground;
-  const double fi = (x - layer_x0) / layer_cell, fj = (y - layer_y0) / layer_cell;
+  const double fi = (x - layer_x0) * layer_inv_cell, fj = (y - layer_y0) * layer_inv_cell;
   if (!(fi >= 0 && fj >= 0 && fi < layer_nx && fj < layer_ny)) {
     if (underground) *cls = Material::Wall, *top = *ground + 5;  // solid rock around the tunnel
     return;
@@ -162,6 +169,10 @@ void World::classify(double x, double y, int /*segment_hint*/, double* ground, d
     *top = layer_top[k];
     *cls = static_cast<Material>(layer_class[k]);
   }
+}
+
+void World::classify_many(int n, const double* x, const double* y, double* ground, double* top, Material* cls) const {
+  for (int i = 0; i < n; ++i) classify(x[i], y[i], -1, &ground[i], &top[i], &cls[i]);
 }
 
 void World::bound_object(size_t index, Vec3* centre, double* radius) const {
@@ -309,7 +320,14 @@ bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, do
   if (t_max * t_max * dot(d, d) < near * near) return false;  // every object of the bin lies beyond t_max
   const double run = std::sqrt(d.x * d.x + d.y * d.y);
   if (d.z > ctx.slope_max[bin] * run || d.z < ctx.slope_min[bin] * run) return false;  // above or below them all
+  // The exact test only for objects whose bounding sphere the ray's line
+  // meets: |oc|^2 - (oc.d)^2 / |d|^2 <= r^2, multiplied through by |d|^2.
+  const double dd = dot(d, d);
   for (uint16_t i : ctx.bins[bin]) {
+    const auto& s = object_spheres[i];
+    const double cx = s[0] - o.x, cy = s[1] - o.y, cz = s[2] - o.z;
+    const double b = cx * d.x + cy * d.y + cz * d.z;
+    if ((cx * cx + cy * cy + cz * cz - s[3]) * dd > b * b) continue;
     if (raycast_object(i, o, d, t_max, hit)) t_max = hit->t, found = true;
   }
   return found;

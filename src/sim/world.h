@@ -152,11 +152,15 @@ struct World {
 
   // Static BEV layer: per 0.2 m cell the class and top height of everything
   // that does not change (objects, tunnel walls); built by finalize().
-  double layer_x0 = 0, layer_y0 = 0, layer_cell = 0.2;
+  double layer_x0 = 0, layer_y0 = 0, layer_cell = 0.2, layer_inv_cell = 5;  // inv: 1 / cell, by finalize()
   int layer_nx = 0, layer_ny = 0;
   std::vector<uint8_t> layer_class;
   std::vector<float> layer_top;
   std::vector<double> box_cos, box_sin;  // of each box's yaw, by finalize()
+  // Each object's bounding sphere (bound_object()) as centre x, y, z and
+  // squared radius with a millimetre to spare, by finalize(): a ray whose
+  // line passes outside it cannot hit the object (cast_objects()).
+  std::vector<std::array<double, 4>> object_spheres;
 
   // Call once after the scene is assembled.
   void finalize();
@@ -169,6 +173,9 @@ struct World {
 
   // Per-cell BEV query: bare ground height, top height, class.
   void classify(double x, double y, int segment_hint, double* ground, double* top, Material* cls) const;
+  // classify() at n points (x[i], y[i]), with classify() inlined into the
+  // loop (the BEV labels: one call per row of cells).
+  void classify_many(int n, const double* x, const double* y, double* ground, double* top, Material* cls) const;
 
   RayContext prepare(const Vec3& origin, double range, int segment_hint) const;
   // A context for cast_static() alone (no object bins): the cameras, which

@@ -77,7 +77,7 @@ void World::rasterise_layer() {
     for (const Cylinder& c : cylinders) cover(c.x, c.y, c.radius);
     if (x0 > x1) x0 = y0 = 0, x1 = y1 = 1;  // no objects: one empty patch
   }
-  layer_x0 = x0, layer_y0 = y0;
+  layer_x0 = x0, layer_y0 = y0, layer_inv_cell = 1 / layer_cell;
   layer_nx = static_cast<int>((x1 - x0) / layer_cell) + 1;
   layer_ny = static_cast<int>((y1 - y0) / layer_cell) + 1;
   const size_t n = static_cast<size_t>(layer_nx) * layer_ny;
