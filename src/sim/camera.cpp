@@ -431,12 +431,21 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   thread_local std::vector<uint8_t> object_found;
   object_hits.resize(n);
   object_found.assign(n, 0);
+  // A rectangle bounds the projection of the object's bounding sphere; per
+  // pixel, the exact test runs only where the ray's line meets the sphere
+  // (World::object_spheres, as cast_objects() tests it).
+  const Vec3& o = world_from_optical.t;
   for (const ObjectRect& r : object_rects(f)) {
+    const auto& sp = world.object_spheres[r.index];
+    const double cx = sp[0] - o.x, cy = sp[1] - o.y, cz = sp[2] - o.z, c2 = cx * cx + cy * cy + cz * cz - sp[3];
     for (int v = r.v0; v <= r.v1; ++v) {
       for (int u = r.u0; u <= r.u1; ++u) {
         const size_t i = static_cast<size_t>(v) * f.k.width + u;
+        const Vec3 d = f.ray(u, v);  // unit
+        const double b = cx * d.x + cy * d.y + cz * d.z;
+        if (c2 > b * b) continue;
         const double t_max = object_found[i] ? object_hits[i].t : samples[i].hit ? samples[i].t : kRange;
-        if (world.raycast_object(r.index, world_from_optical.t, f.ray(u, v), t_max, &object_hits[i])) object_found[i] = 1;
+        if (world.raycast_object(r.index, o, d, t_max, &object_hits[i])) object_found[i] = 1;
       }
     }
   }
