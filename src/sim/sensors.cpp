@@ -37,8 +37,8 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
                  int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans) {
   out->clear();
   const double period = 1.0 / spec.rate_hz;
-  std::vector<double> ce(spec.channels), se(spec.channels);
-  for (int r = 0; r < spec.channels; ++r) ce[r] = std::cos(lidar_elevation(spec, r)), se[r] = std::sin(lidar_elevation(spec, r));
+  std::vector<double> el(spec.channels), ce(spec.channels), se(spec.channels);
+  for (int r = 0; r < spec.channels; ++r) el[r] = lidar_elevation(spec, r), ce[r] = std::cos(el[r]), se[r] = std::sin(el[r]);
   const Pose start = pose_at(0);
   const RayContext ctx = world.prepare(start.t, spec.max_range, segment_hint);
   // A column's beams are a fan in the plane of the lidar's z axis and the
@@ -47,12 +47,23 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
   // bounds where the next beam up can first hit (World::fan_bounded()), so
   // that beam is cast from there on; a beam that misses bounds the next up
   // to its range or to where it leaves the terrain, whichever is nearer.
+  // The same plane holds the objects: the few whose bounding spheres it
+  // cuts are found once per column, each with the beam elevations that can
+  // meet it (World::fan_objects()); without fans every beam goes through
+  // the azimuth bins (cast_objects()), the reference.
   constexpr double kSlack = 0.05;  // m taken off each bound, against rounding
+  std::vector<World::FanObject> column_objects;
   for (int c = 0; c < spec.columns; ++c) {
     const double tc = period * c / spec.columns;
     const Pose pose = pose_at(tc);
     const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
     const bool bounded = fans && world.fan_bounded(pose.t, pose.R.column(2));  // up axis: the lidar's z
+    if (fans) {
+      const int top = spec.channels - 1;
+      world.fan_objects(ctx, pose.t, pose.rotate({ca, sa, 0}), pose.R.column(2),
+                        pose.rotate({ce[0] * ca, ce[0] * sa, se[0]}), pose.rotate({ce[top] * ca, ce[top] * sa, se[top]}),
+                        &column_objects);
+    }
     double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
     for (int r = 0; r < spec.channels; ++r) {
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};
@@ -62,7 +73,11 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
       const bool hit_static = t_min < spec.max_range && world.cast_static(ctx, pose.t, dw, t_min, spec.max_range, &hit);
       if (bounded)
         reach = std::max(reach, (hit_static ? hit.t : world.fan_extent(pose.t, dw, spec.max_range)) * ce[r]);
-      const bool found = world.cast_objects(ctx, pose.t, dw, hit_static ? hit.t : spec.max_range, &hit) || hit_static;
+      const double t_objects = hit_static ? hit.t : spec.max_range;
+      const bool found = (fans ? !column_objects.empty() &&
+                                     world.cast_fan_objects(column_objects, el[r], pose.t, dw, t_objects, &hit)
+                               : world.cast_objects(ctx, pose.t, dw, t_objects, &hit)) ||
+                         hit_static;
       if (!found || hit.t < spec.min_range) continue;
       // Returns fade with range and grazing incidence before they vanish.
       const double cos_inc = std::abs(dot(hit.normal, dw));

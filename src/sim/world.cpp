@@ -333,6 +333,65 @@ bool World::cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, do
   return found;
 }
 
+void World::fan_objects(const RayContext& ctx, const Vec3& o, const Vec3& along, const Vec3& up, const Vec3& d_low,
+                        const Vec3& d_high, std::vector<FanObject>* out) const {
+  out->clear();
+  const size_t n = object_count();
+  if (n == 0) return;
+  // Candidates: every object when an end ray is (nearly) vertical, as
+  // cast_objects() does for such a ray; else the bins from d_low's to
+  // d_high's azimuth the short way round (a fan's azimuth moves
+  // monotonically with its elevation: the rays' horizontal parts point at
+  // the points of one line, along_xy + tan(e) up_xy).
+  thread_local std::vector<uint16_t> candidates;
+  candidates.clear();
+  const auto vertical = [](const Vec3& d) { return std::abs(d.x) + std::abs(d.y) < 1e-6; };
+  if (vertical(d_low) || vertical(d_high)) {
+    for (size_t i = 0; i < n; ++i) candidates.push_back(static_cast<uint16_t>(i));
+  } else {
+    int b0 = azimuth_bin(fast_atan2(d_low.y, d_low.x)), b1 = azimuth_bin(fast_atan2(d_high.y, d_high.x));
+    int span = (b1 - b0 + RayContext::kBins) % RayContext::kBins;
+    if (span > RayContext::kBins / 2) std::swap(b0, b1), span = RayContext::kBins - span;
+    for (int k = 0; k <= span; ++k) {
+      const auto& bin = ctx.bins[(b0 + k) % RayContext::kBins];
+      candidates.insert(candidates.end(), bin.begin(), bin.end());
+    }
+    if (span > 0) {
+      std::sort(candidates.begin(), candidates.end());
+      candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+    }
+  }
+  // The fan's plane cuts a bounding sphere (centre c, radius r) at signed
+  // distance s from it in a disk of radius sqrt(r^2 - s^2) around c's
+  // projection (x along, z up); from o the disk spans elevations
+  // atan2(z, x) -+ asin(radius / |(x, z)|), or all of them when o lies in it.
+  const Vec3 normal = cross(along, up);
+  constexpr double kSlack = 1e-6;  // rad, against rounding in the ray directions
+  for (uint16_t i : candidates) {
+    const auto& sp = object_spheres[i];
+    const Vec3 c{sp[0] - o.x, sp[1] - o.y, sp[2] - o.z};
+    const double s = dot(c, normal), r2 = sp[3] - s * s;
+    if (r2 < 0) continue;
+    const double x = dot(c, along), z = dot(c, up), dist2 = x * x + z * z;
+    if (dist2 <= r2) {
+      out->push_back({i, -M_PI, M_PI});
+      continue;
+    }
+    const double mid = std::atan2(z, x), half = std::asin(std::sqrt(r2 / dist2));
+    out->push_back({i, mid - half - kSlack, mid + half + kSlack});
+  }
+}
+
+bool World::cast_fan_objects(const std::vector<FanObject>& fan, double e, const Vec3& o, const Vec3& d, double t_max,
+                             Hit* hit) const {
+  bool found = false;
+  for (const FanObject& f : fan) {
+    if (e < f.e_lo || e > f.e_hi) continue;
+    if (raycast_object(f.index, o, d, t_max, hit)) t_max = hit->t, found = true;
+  }
+  return found;
+}
+
 bool World::raycast(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const {
   const bool found = raycast_static(o, d, 0, t_max, ctx.segment, hit);
   return cast_objects(ctx, o, d, found ? hit->t : t_max, hit) || found;

@@ -209,6 +209,24 @@ struct World {
   // The t (<= t_max) at which o + t d leaves the terrain's footprint.
   double fan_extent(const Vec3& o, const Vec3& d, double t_max) const;
   bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
+  // Objects a fan of rays can meet (a lidar column): rays from o with
+  // directions cos(e) along + sin(e) up, |e| < 90 deg (along and up
+  // orthonormal), from d_low to d_high (its lowest and highest rays). Each
+  // object whose bounding sphere the fan's plane cuts comes with the
+  // elevations [e_lo, e_hi] that see the cut, in index order (the order
+  // cast_objects() tests them). Objects are looked up in the bins of ctx
+  // that the fan's azimuths span, so o is within the bins' margin of
+  // ctx.origin, as for cast_objects().
+  struct FanObject {
+    uint16_t index;
+    double e_lo, e_hi;
+  };
+  void fan_objects(const RayContext& ctx, const Vec3& o, const Vec3& along, const Vec3& up, const Vec3& d_low,
+                   const Vec3& d_high, std::vector<FanObject>* out) const;
+  // What cast_objects() returns for the fan's ray at elevation e (direction
+  // d), testing only the objects of `fan` whose elevations hold e.
+  bool cast_fan_objects(const std::vector<FanObject>& fan, double e, const Vec3& o, const Vec3& d, double t_max,
+                        Hit* hit) const;
   // Without a context: tests every object (reference path for the tests).
   bool raycast_all(const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
 
