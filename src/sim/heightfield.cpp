@@ -75,8 +75,6 @@ Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, floa
   ty_ = (ny_ - 1 + kTile - 1) / kTile;
   cell_max_.assign(h_.size(), fill);
   tile_max_.assign(static_cast<size_t>(tx_) * ty_, fill);
-  sx_ = (tx_ + kSuper - 1) / kSuper, sy_ = (ty_ + kSuper - 1) / kSuper;
-  super_max_.assign(static_cast<size_t>(sx_) * sy_, fill);
   max_ = fill;
 }
 
@@ -99,15 +97,7 @@ void Heightfield::update_tiles(int i0, int j0, int i1, int j1) {
       tile_max_[static_cast<size_t>(b) * tx_ + a] = m;
     }
   }
-  for (int b = b0 / kSuper; b <= b1 / kSuper; ++b) {
-    for (int a = a0 / kSuper; a <= a1 / kSuper; ++a) {
-      float m = -std::numeric_limits<float>::infinity();
-      for (int j = b * kSuper; j < std::min(ty_, (b + 1) * kSuper); ++j)
-        for (int i = a * kSuper; i < std::min(tx_, (a + 1) * kSuper); ++i) m = std::max(m, tile_max_[static_cast<size_t>(j) * tx_ + i]);
-      super_max_[static_cast<size_t>(b) * sx_ + a] = m;
-    }
-  }
-  max_ = *std::max_element(super_max_.begin(), super_max_.end());
+  max_ = *std::max_element(tile_max_.begin(), tile_max_.end());
   float step_x = 0, step_y = 0;
   for (int j = std::max(0, j0 - 1); j <= std::min(ny_ - 1, j1 + 1); ++j)
     for (int i = std::max(0, i0 - 1); i <= std::min(nx_ - 1, i1 + 1); ++i) {
@@ -211,19 +201,12 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, const Vec3& inv_d, doubl
     (d.z > 0 ? t1 : t0) = d.z > 0 ? std::min(t1, a) : std::max(t0, a);
     if (t0 > t1) return false;
   }
-  // Tiles and super-tiles are 8 and 64 cells: exact binary scalings of the cell ray.
-  constexpr double kT = 1.0 / kTile, kS = 1.0 / (kTile * kSuper);
-  return dda(r.gx * kS, r.gy * kS, r.dgx * kS, r.dgy * kS, r.igx * (kTile * kSuper), r.igy * (kTile * kSuper), t0, t1,
-             sx_, sy_, [&](int a, int b, double ta, double tb) {
-               const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-               if (zmin > super_max_[static_cast<size_t>(b) * sx_ + a]) return false;
-               const double gx = r.gx * kT - a * kSuper, gy = r.gy * kT - b * kSuper;
-               const int ntx = std::min(kSuper, tx_ - a * kSuper), nty = std::min(kSuper, ty_ - b * kSuper);
-               return dda(gx, gy, r.dgx * kT, r.dgy * kT, r.igx * kTile, r.igy * kTile, ta, tb, ntx, nty,
-                          [&](int i, int j, double ca, double cb) {
-                            return tile_hit(a * kSuper + i, b * kSuper + j, o, d, r, ca, cb, t, normal);
-                          });
-             });
+  // Tiles are 8 cells: an exact binary scaling of the cell ray. (A level of
+  // 8 x 8-tile maxima above them cost more to enter than it saved once
+  // lidar and camera casts start near their hits: docs/benchmarks.md.)
+  constexpr double kT = 1.0 / kTile;
+  return dda(r.gx * kT, r.gy * kT, r.dgx * kT, r.dgy * kT, r.igx * kTile, r.igy * kTile, t0, t1, tx_, ty_,
+             [&](int a, int b, double ta, double tb) { return tile_hit(a, b, o, d, r, ta, tb, t, normal); });
 }
 
 bool Heightfield::footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t0,

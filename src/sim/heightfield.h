@@ -7,8 +7,7 @@
 // in t and each cell is intersected exactly (no marching error). A coarse
 // grid of tiles (kTile x kTile cells) keeps each tile's highest vertex; a
 // ray skips whole tiles whose top it passes above, which is what makes
-// grazing lidar rays over gentle terrain cheap; super-tiles of 8 x 8 tiles
-// do the same at 32 m for camera rays running out towards the horizon.
+// grazing lidar rays over gentle terrain cheap.
 #pragma once
 
 #include <algorithm>
@@ -21,8 +20,7 @@ namespace sensvla::sim {
 
 class Heightfield {
  public:
-  static constexpr int kTile = 8;   // cells per tile side
-  static constexpr int kSuper = 8;  // tiles per super-tile side (32 m of 0.5 m terrain)
+  static constexpr int kTile = 8;  // cells per tile side
 
   Heightfield() = default;
   Heightfield(double x0, double y0, double cell, int nx, int ny, float fill = 0.f);
@@ -97,11 +95,9 @@ class Heightfield {
   [[gnu::always_inline]] inline bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
                                               double tb, double* t, Vec3* normal) const;
   int tx_ = 0, ty_ = 0;  // tiles along x and y
-  int sx_ = 0, sy_ = 0;  // super-tiles
   std::vector<float> h_;
   std::vector<float> cell_max_;  // highest corner of cell (i, j) at j * nx + i
   std::vector<float> tile_max_;
-  std::vector<float> super_max_;
   double max_ = 0;
   double max_slope_ = 0;
 };
