@@ -37,8 +37,11 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
                  int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans) {
   out->clear();
   const double period = 1.0 / spec.rate_hz;
-  std::vector<double> el(spec.channels), ce(spec.channels), se(spec.channels);
-  for (int r = 0; r < spec.channels; ++r) el[r] = lidar_elevation(spec, r), ce[r] = std::cos(el[r]), se[r] = std::sin(el[r]);
+  std::vector<double> el(spec.channels), ce(spec.channels), se(spec.channels), inv_ce(spec.channels);
+  for (int r = 0; r < spec.channels; ++r) {
+    el[r] = lidar_elevation(spec, r), ce[r] = std::cos(el[r]), se[r] = std::sin(el[r]);
+    inv_ce[r] = 1 / ce[r];  // the bound below is on each beam's critical path: a multiply, not a division
+  }
   const Pose start = pose_at(0);
   const RayContext ctx = world.prepare(start.t, spec.max_range, segment_hint);
   // A column's beams are a fan in the plane of the lidar's z axis and the
@@ -69,7 +72,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};
       const Vec3 dw = pose.rotate(ds);
       Hit hit;
-      const double t_min = bounded ? std::max(0.0, reach - kSlack) / ce[r] : 0.0;
+      const double t_min = bounded ? std::max(0.0, reach - kSlack) * inv_ce[r] : 0.0;
       const bool hit_static = t_min < spec.max_range && world.cast_static(ctx, pose.t, dw, t_min, spec.max_range, &hit);
       if (bounded)
         reach = std::max(reach, (hit_static ? hit.t : world.fan_extent(pose.t, dw, spec.max_range)) * ce[r]);
