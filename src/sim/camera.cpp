@@ -109,13 +109,42 @@ std::vector<Lamp> spots_in_view(const std::vector<Spot>& lights, const Pose& wor
   return out;
 }
 
+// exp(-dust t) for 0 <= t <= kRange from a table at 1/16 m with linear
+// interpolation (relative error below 5e-7 for the densest tunnel dust,
+// 0.03 / m; a fraction of an 8-bit level), kept per thread for the last
+// dust seen: one exp per pixel was ~1.5 % of a frame.
+class Fog {
+ public:
+  explicit Fog(double dust) {
+    thread_local std::vector<double> table;
+    thread_local double table_dust = -1;
+    if (dust != table_dust) {
+      table.resize(static_cast<size_t>(kRange * kPerMetre) + 2);
+      for (size_t i = 0; i < table.size(); ++i) table[i] = std::exp(-dust * (static_cast<double>(i) / kPerMetre));
+      table_dust = dust;
+    }
+    table_ = table.data();
+    last_ = table.size() - 2;
+  }
+  double transmission(double t) const {
+    const double x = std::min(std::max(0.0, t * kPerMetre), static_cast<double>(last_));
+    const auto i = static_cast<size_t>(x);
+    return table_[i] + (x - static_cast<double>(i)) * (table_[i + 1] - table_[i]);
+  }
+
+ private:
+  static constexpr double kPerMetre = 16;
+  const double* table_;
+  size_t last_;
+};
+
 // What both renderers hold for one frame.
 struct Frame {
   Frame(const CameraSpec& spec, const Pose& pose, const World& w, const std::vector<Spot>& l, int segment_hint)
       : k(camera_intrinsics(spec)), world_from_optical(pose), world(w), lights(spots_in_view(l, pose)),
         ctx(w.prepare_static(pose.t, segment_hint)),
         haze(w.underground ? Rgb{0.02, 0.02, 0.02} : Rgb{0.74, 0.71, 0.64}),
-        gain(spec.gain), noise(spec.noise * spec.gain / 255.0) {}
+        gain(spec.gain), noise(spec.noise * spec.gain / 255.0), fog(w.dust) {}
 
   // World direction of pixel (u, v) (unit).
   Vec3 ray(int u, int v) const { return dirs[static_cast<size_t>(v) * k.width + u]; }
@@ -125,7 +154,7 @@ struct Frame {
   Rgb radiance(bool found, const Hit& hit, const Vec3& d) const {
     if (!found) return world.underground ? Rgb{2.0, 2.0, 1.9} : sky(d, world.sun_dir);  // daylight through a portal
     const Rgb c = shade(world, hit, world_from_optical.t + hit.t * d, lights);
-    const double f = std::exp(-world.dust * hit.t);
+    const double f = fog.transmission(hit.t);
     return {c.r * f + haze.r * (1 - f), c.g * f + haze.g * (1 - f), c.b * f + haze.b * (1 - f)};
   }
   // Sensor noise (mostly luminance, one draw per pixel, as on a Bayer
@@ -151,6 +180,7 @@ struct Frame {
   RayContext ctx;  // for the static cast (segment); objects go by pixel rectangles
   Rgb haze;
   double gain, noise;
+  Fog fog;
   const uint8_t* gamma = gamma_table().data();
   const Vec3* dirs = nullptr;     // unit pixel directions in the world, row-major
   const Vec3* optical = nullptr;  // the same in the optical frame
