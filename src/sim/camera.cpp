@@ -184,25 +184,39 @@ struct Frame {
   const uint8_t* gamma = gamma_table().data();
   const Vec3* dirs = nullptr;     // unit pixel directions in the world, row-major
   const Vec3* optical = nullptr;  // the same in the optical frame
+  const double* fan_cos = nullptr;      // per pixel, see Lattice::fan_start()
+  const double* inv_fan_cos = nullptr;  // their inverses
 };
 
-// Unit directions in the optical frame; kept per thread for the last
-// intrinsics seen (rotation keeps the norm).
-const Vec3* optical_rays(const Intrinsics& k) {
+// Unit directions in the optical frame, and each one's cosine to its
+// column's fan horizontal with the inverse (Lattice::fan_cos()); kept per
+// thread for the last intrinsics seen (rotation keeps the norm).
+struct OpticalRays {
+  const Vec3* dirs;
+  const double* fan_cos;
+  const double* inv_fan_cos;
+};
+OpticalRays optical_rays(const Intrinsics& k) {
   thread_local std::vector<Vec3> rays;
+  thread_local std::vector<double> cosines, inverses;
   thread_local double key[3] = {0, 0, 0};
   if (key[0] != k.width * 100000.0 + k.height || key[1] != k.fx || key[2] != k.fy) {
-    rays.resize(static_cast<size_t>(k.width) * k.height);
+    const size_t n = static_cast<size_t>(k.width) * k.height;
+    rays.resize(n), cosines.resize(n), inverses.resize(n);
     for (int v = 0; v < k.height; ++v)
-      for (int u = 0; u < k.width; ++u)
-        rays[static_cast<size_t>(v) * k.width + u] = normalized({(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0});
+      for (int u = 0; u < k.width; ++u) {
+        const size_t i = static_cast<size_t>(v) * k.width + u;
+        rays[i] = normalized({(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0});
+        cosines[i] = std::sqrt(1 - rays[i].y * rays[i].y), inverses[i] = 1 / cosines[i];
+      }
     key[0] = k.width * 100000.0 + k.height, key[1] = k.fx, key[2] = k.fy;
   }
-  return rays.data();
+  return {rays.data(), cosines.data(), inverses.data()};
 }
 
 void Frame::aim() {
-  optical = optical_rays(k);
+  const OpticalRays o = optical_rays(k);
+  optical = o.dirs, fan_cos = o.fan_cos, inv_fan_cos = o.inv_fan_cos;
   thread_local std::vector<Vec3> world_dirs;
   world_dirs.resize(static_cast<size_t>(k.width) * k.height);
   for (size_t i = 0; i < world_dirs.size(); ++i) world_dirs[i] = world_from_optical.rotate(optical[i]);
@@ -308,13 +322,10 @@ class Lattice {
     return s;
   }
 
-  // Cosine of pixel (u, v)'s ray to its column's fan horizontal e_s(u):
-  // sqrt((1 + x^2) / (1 + x^2 + y^2)) for the optical ray (x, y, 1), which
-  // is sqrt(1 - y'^2) for that ray normalised, (x', y', z').
-  double fan_cos(int u, int v) const {
-    const double y = f_.optical[index(u, v)].y;
-    return std::sqrt(1 - y * y);
-  }
+  // The cosine of pixel (u, v)'s ray to its column's fan horizontal e_s(u),
+  // f_.fan_cos: sqrt((1 + x^2) / (1 + x^2 + y^2)) for the optical ray
+  // (x, y, 1), which is sqrt(1 - y'^2) for that ray normalised, (x', y',
+  // z'); tabled with its inverse, as it is on each cast's critical path.
 
   // Where pixel (u, v)'s static cast may start: the fan-horizontal reach of
   // the nearest pixel cast below it in its column (within a block), less a
@@ -326,7 +337,7 @@ class Lattice {
       const size_t i = index(u, b);
       if (state_[i] != Cast) continue;
       const double t = s_[i].hit ? s_[i].t : f_.world.fan_extent(f_.world_from_optical.t, f_.ray(u, b), kRange);
-      return std::max(0.0, t * fan_cos(u, b) - kSlack) / fan_cos(u, v);
+      return std::max(0.0, t * f_.fan_cos[i] - kSlack) * f_.inv_fan_cos[index(u, v)];
     }
     return 0;
   }
