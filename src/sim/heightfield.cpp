@@ -117,6 +117,19 @@ void Heightfield::gradient(double x, double y, double* dhdx, double* dhdy) const
   *dhdy = ((h01 - h00) + (h00 - h10 - h01 + h11) * u) * inv_cell_;
 }
 
+double Heightfield::max_height(double x0, double y0, double x1, double y1) const {
+  if (empty() || x1 < x0_ || y1 < y0_ || x0 > this->x1() || y0 > this->y1()) return -kInf;
+  const double span = kTile * cell_;
+  const int a0 = std::clamp(static_cast<int>((x0 - x0_) / span), 0, tx_ - 1);
+  const int a1 = std::clamp(static_cast<int>((x1 - x0_) / span), 0, tx_ - 1);
+  const int b0 = std::clamp(static_cast<int>((y0 - y0_) / span), 0, ty_ - 1);
+  const int b1 = std::clamp(static_cast<int>((y1 - y0_) / span), 0, ty_ - 1);
+  float m = -std::numeric_limits<float>::infinity();
+  for (int b = b0; b <= b1; ++b)
+    for (int a = a0; a <= a1; ++a) m = std::max(m, tile_max_[static_cast<size_t>(b) * tx_ + a]);
+  return m;
+}
+
 Heightfield::CellRay Heightfield::cell_ray(const Vec3& o, const Vec3& d, const Vec3& inv_d) const {
   const double inv = inv_cell_;
   CellRay r;

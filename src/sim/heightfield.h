@@ -41,6 +41,10 @@ class Heightfield {
   void update_tiles();
   void update_tiles(int i0, int j0, int i1, int j1);
   double max_height() const { return max_; }
+  // An upper bound on the surface over the rectangle [x0, x1] x [y0, y1]:
+  // the highest tile maximum among the tiles it touches (-infinity when it
+  // misses the grid).
+  double max_height(double x0, double y0, double x1, double y1) const;
   // An upper bound on the surface's gradient norm |grad h|: the largest
   // vertex step along x plus the largest along y, over the cell size (a
   // bilinear patch's gradient lies between its edges' slopes). A partial

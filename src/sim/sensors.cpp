@@ -54,6 +54,10 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
   // cuts are found once per column, each with the beam elevations that can
   // meet it (World::fan_objects()); without fans every beam goes through
   // the azimuth bins (cast_objects()), the reference.
+  // And a rising beam above every static surface within its range (plus
+  // the sweep's motion) meets nothing beyond that height: its static cast
+  // stops there, or is not made (with fans; the reference casts it all).
+  const double top = world.static_top(start.t.x, start.t.y, spec.max_range + 2.0);
   constexpr double kSlack = 0.05;  // m taken off each bound, against rounding
   std::vector<World::FanObject> column_objects;
   for (int c = 0; c < spec.columns; ++c) {
@@ -73,7 +77,8 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
       const Vec3 dw = pose.rotate(ds);
       Hit hit;
       const double t_min = bounded ? std::max(0.0, reach - kSlack) * inv_ce[r] : 0.0;
-      const bool hit_static = t_min < spec.max_range && world.cast_static(ctx, pose.t, dw, t_min, spec.max_range, &hit);
+      const double t_max = fans && dw.z > 0 ? std::min(spec.max_range, (top - pose.t.z) / dw.z) : spec.max_range;
+      const bool hit_static = t_min < t_max && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit);
       if (bounded)
         reach = std::max(reach, (hit_static ? hit.t : world.fan_extent(pose.t, dw, spec.max_range)) * ce[r]);
       const double t_objects = hit_static ? hit.t : spec.max_range;

@@ -306,6 +306,12 @@ bool World::fan_bounded(const Vec3& o, const Vec3& up) const {
   return up.z > 0 && fan_slope(o) * tilt_sin < 0.9 * up.z;
 }
 
+double World::static_top(double x, double y, double radius) const {
+  if (underground) return std::numeric_limits<double>::infinity();
+  const double x0 = x - radius, y0 = y - radius, x1 = x + radius, y1 = y + radius;
+  return std::max(terrain.max_height(x0, y0, x1, y1), pile.max_height(x0, y0, x1, y1));
+}
+
 double World::fan_extent(const Vec3& o, const Vec3& d, double t_max) const {
   double t = t_max;
   if (d.x > 0) t = std::min(t, (terrain.x1() - o.x) / d.x);

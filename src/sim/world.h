@@ -206,6 +206,9 @@ struct World {
   // Whether the rule holds for fans from o whose up axis is the unit vector
   // `up`: fan_slope(o) * tan(alpha) < 0.9, alpha the up axis's tilt.
   bool fan_bounded(const Vec3& o, const Vec3& up) const;
+  // An upper bound on the static scene's height within `radius` (square) of
+  // (x, y): terrain and pile; infinity underground (the tunnel's roof).
+  double static_top(double x, double y, double radius) const;
   // The t (<= t_max) at which o + t d leaves the terrain's footprint.
   double fan_extent(const Vec3& o, const Vec3& d, double t_max) const;
   bool cast_objects(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_max, Hit* hit) const;
