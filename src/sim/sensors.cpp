@@ -78,8 +78,11 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
       Hit hit;
       const double t_min = bounded ? std::max(0.0, reach - kSlack) * inv_ce[r] : 0.0;
       const double t_max = fans && dw.z > 0 ? std::min(spec.max_range, (top - pose.t.z) / dw.z) : spec.max_range;
-      const bool hit_static = t_min < t_max && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit);
-      if (bounded)
+      const bool cast = t_min < t_max;
+      const bool hit_static = cast && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit);
+      // A beam not cast leaves the bound as it is: the beams below set it
+      // for every beam above them.
+      if (bounded && cast)
         reach = std::max(reach, (hit_static ? hit.t : world.fan_extent(pose.t, dw, spec.max_range)) * ce[r]);
       const double t_objects = hit_static ? hit.t : spec.max_range;
       const bool found = (fans ? !column_objects.empty() &&
