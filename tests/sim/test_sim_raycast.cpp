@@ -261,6 +261,77 @@ TEST(SimRaycast, CulledPathEqualsTestingEveryObject) {
   }
 }
 
+// The objects a fan of rays can meet, found once per fan from its plane
+// (World::fan_objects), give each ray of the fan what the azimuth bins give
+// it (cast_objects): fans through objects (the dump target, posts, rocks)
+// from a few metres away, tilted up to 20 deg about the line of sight, over
+// elevations around the object, some reaching the vertical. Object hits
+// must occur, or the test proves nothing.
+TEST(SimRaycast, FanObjectsEqualTheAzimuthBins) {
+  for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
+    Rng rng(21);
+    Scene scene = make_scene(sc, rng, 60);
+    const World& w = scene.world;
+    ASSERT_GT(w.object_count(), 3u);
+    int object_hits = 0, rays = 0;
+    for (int k = 0; k < 400; ++k) {
+      // An origin a few metres from a random object, at sensor height.
+      Vec3 c;
+      double radius;
+      w.bound_object(static_cast<size_t>(rng.integer(0, static_cast<int>(w.object_count()) - 1)), &c, &radius);
+      const double a = rng.uniform(-M_PI, M_PI), dist = rng.uniform(radius + 1, radius + 25);
+      const Vec3 o{c.x + dist * std::cos(a), c.y + dist * std::sin(a), w.surface_height(c.x, c.y) + rng.uniform(1.5, 4)};
+      const RayContext ctx = w.prepare(o, 120, 0);
+      // A fan through the object's centre (within its angular radius),
+      // tilted about the line of sight, over elevations around it.
+      const double az = a + M_PI + rng.uniform(-0.8, 0.8) * std::asin(std::min(1.0, radius / dist));
+      const double e_c = std::atan2(c.z - o.z, dist);
+      const Vec3 sight{std::cos(az), std::sin(az), 0};
+      const Mat3 tilt = rot_z(az) * rot_x(rng.uniform(-0.35, 0.35)) * rot_z(-az);
+      const Vec3 along = tilt * sight, up = tilt * Vec3{0, 0, 1};
+      const double e_lo = e_c - rng.uniform(0.05, 0.8), e_hi = k % 10 == 0 ? 1.5707 : e_c + rng.uniform(0.05, 0.8);
+      auto dir = [&](double e) { return std::cos(e) * along + std::sin(e) * up; };
+      std::vector<World::FanObject> fan;
+      w.fan_objects(ctx, o, along, up, dir(e_lo), dir(e_hi), &fan);
+      for (int r = 0; r <= 32; ++r) {
+        const double e = e_lo + (e_hi - e_lo) * r / 32;
+        const Vec3 d = dir(e);
+        const double t_max = rng.uniform(5, 120);
+        Hit a_hit, b_hit;
+        const bool ha = w.cast_fan_objects(fan, e, o, d, t_max, &a_hit), hb = w.cast_objects(ctx, o, d, t_max, &b_hit);
+        ++rays;
+        ASSERT_EQ(ha, hb) << k << " " << r;
+        if (!ha) continue;
+        ++object_hits;
+        ASSERT_EQ(a_hit.t, b_hit.t) << k << " " << r;
+        ASSERT_EQ(a_hit.material, b_hit.material);
+      }
+    }
+    EXPECT_GT(object_hits, rays / 50) << scenario_name(sc);
+  }
+}
+
+// A rising beam is cast only up to where it clears every static surface
+// near the sensor: the bound is above the surface at every point of the
+// square it covers, on a dug site.
+TEST(SimRaycast, StaticTopBoundsTheSurfaceAround) {
+  Rng rng(8);
+  Scene scene = make_loading_scene(rng);
+  World& w = scene.world;
+  w.dig(scene.site.pile_x - 6, scene.site.pile_y, 0.2, 1.4, 1.3, w.ground_height(scene.site.pile_x - 6, scene.site.pile_y) + 0.5, 3.0);
+  for (int k = 0; k < 50; ++k) {
+    const double x = scene.site.pile_x + rng.uniform(-60, 60), y = scene.site.pile_y + rng.uniform(-60, 60);
+    const double radius = rng.uniform(5, 90), top = w.static_top(x, y, radius);
+    for (int j = 0; j < 200; ++j) {
+      const double px = x + rng.uniform(-radius, radius), py = y + rng.uniform(-radius, radius);
+      if (px < w.terrain.x0() || py < w.terrain.y0() || px > w.terrain.x1() || py > w.terrain.y1()) continue;
+      ASSERT_GE(top, w.surface_height(px, py)) << k << " " << j;
+    }
+  }
+  w.underground = true;
+  EXPECT_TRUE(std::isinf(w.static_top(0, 0, 10)));
+}
+
 // A column's beams cast from the bound the beam below sets (fans) must
 // return what casting every beam from the sensor returns: lidars tilted
 // up to ~9 deg and moving during the sweep, around a pile dug into, on the
