@@ -40,6 +40,8 @@ void Tunnel::build(const std::vector<double>& xs, const std::vector<double>& ys,
     g.max_ = mx / m, g.may = my / m;
     mx = g.ex + next.ex, my = g.ey + next.ey, m = std::hypot(mx, my);
     g.mbx = mx / m, g.mby = my / m;
+    g.mitre_a = g.ax * g.max_ + g.ay * g.may;
+    g.mitre_b = (g.ax + g.ex * g.length) * g.mbx + (g.ay + g.ey * g.length) * g.mby;
   }
 }
 
@@ -134,8 +136,9 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
       *hit = {t_cur, normalized({-g.ex * (ds > 0 ? 1 : -1), -g.ey * (ds > 0 ? 1 : -1), 0}), Material::Wall};
       return true;
     }
-    const double bx = g.ax + g.ex * g.length, by = g.ay + g.ey * g.length;
     const double dm_end = d.x * g.mbx + d.y * g.mby, dm_start = d.x * g.max_ + d.y * g.may;
+    // The ray's own offsets along the mitre normals; the planes' constants are the segment's.
+    const double om_end = o.x * g.mbx + o.y * g.mby, om_start = o.x * g.max_ + o.y * g.may;
     // Straight through: the corridor's cross-section (|u| < w, 0 < z <
     // height - arch u^2) is convex, so a ray inside it where it entered the
     // segment and where it leaves through a mitre is inside in between, and
@@ -143,9 +146,9 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
     if (pass_through) {
       double t_exit = kInf;
       int next = 0;
-      if (dm_end > 1e-12) t_exit = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end, next = 1;
+      if (dm_end > 1e-12) t_exit = (g.mitre_b - om_end) / dm_end, next = 1;
       if (dm_start < -1e-12) {
-        const double ts = ((g.ax - o.x) * g.max_ + (g.ay - o.y) * g.may) / dm_start;
+        const double ts = (g.mitre_a - om_start) / dm_start;
         if (ts < t_exit) t_exit = ts, next = -1;
       }
       if (next != 0) {
@@ -176,11 +179,11 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
       if (tc > t_cur && tc < best) best = tc, what = 3;
     }
     if (dm_end > 1e-12) {
-      const double te = ((bx - o.x) * g.mbx + (by - o.y) * g.mby) / dm_end;
+      const double te = (g.mitre_b - om_end) / dm_end;
       if (te < best) best = te, what = 4;
     }
     if (dm_start < -1e-12) {
-      const double ts = ((g.ax - o.x) * g.max_ + (g.ay - o.y) * g.may) / dm_start;
+      const double ts = (g.mitre_a - om_start) / dm_start;
       if (ts < best) best = ts, what = 5;
     }
     if (best > t_max) return false;

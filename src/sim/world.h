@@ -72,6 +72,7 @@ struct TunnelSegment {
   double max_ = 1, may = 0;  // mitre normal at the start (points forward)
   double mbx = 1, mby = 0;    // mitre normal at the end
   int branch = -1;            // side gallery opening in this segment's wall
+  double mitre_a = 0, mitre_b = 0;  // the mitre planes' constants: p.m_a = mitre_a at the start, p.m_b = mitre_b at the end
 };
 struct TunnelBranch {
   int segment = 0;
