@@ -268,8 +268,10 @@ bool World::raycast_static(const Vec3& o, const Vec3& d, double t_min, double t_
   const Vec3 inv_d = reciprocal(d);  // once for both grids
   double p0 = t_max, p1 = t_max;
   if (!pile.empty() && pile.footprint(o, d, inv_d, t_min, t_max, &p0, &p1) && pile.raycast(o, d, inv_d, p0, p1, &t, &n)) {
+    // Material thickness at the hit: the hit is on the pile's surface, so
+    // its height stands for the pile's there (one bilinear lookup, not two).
     const Vec3 p = o + t * d;
-    *hit = {t, n, pile_material(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
+    *hit = {t, n, p.z - ground_height(p.x, p.y) > 0.02 ? Material::Pile : Material::Ground};
     t_max = t, found = true;
   }
   if (!terrain.empty()) {
