@@ -66,9 +66,9 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
     const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
     const bool bounded = fans && world.fan_bounded(pose.t, pose.R.column(2));  // up axis: the lidar's z
     if (fans) {
-      const int top = spec.channels - 1;
+      const int last = spec.channels - 1;
       world.fan_objects(ctx, pose.t, pose.rotate({ca, sa, 0}), pose.R.column(2),
-                        pose.rotate({ce[0] * ca, ce[0] * sa, se[0]}), pose.rotate({ce[top] * ca, ce[top] * sa, se[top]}),
+                        pose.rotate({ce[0] * ca, ce[0] * sa, se[0]}), pose.rotate({ce[last] * ca, ce[last] * sa, se[last]}),
                         &column_objects);
     }
     double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
