@@ -172,15 +172,7 @@ void World::classify(double x, double y, int /*segment_hint*/, double* ground, d
 }
 
 void World::classify_many(int n, const double* x, const double* y, double* ground, double* top, Material* cls) const {
-  // Results go to locals first: a store through double* may alias this
-  // world's (double) grid parameters, which the compiler would then reload
-  // for every point.
-  for (int i = 0; i < n; ++i) {
-    double g, t;
-    Material c;
-    classify(x[i], y[i], -1, &g, &t, &c);
-    ground[i] = g, top[i] = t, cls[i] = c;
-  }
+  for (int i = 0; i < n; ++i) classify(x[i], y[i], -1, &ground[i], &top[i], &cls[i]);
 }
 
 void World::bound_object(size_t index, Vec3* centre, double* radius) const {
