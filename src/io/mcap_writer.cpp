@@ -107,11 +107,14 @@ void McapWriter::write_message(const MessageHeader& header, const void* data, si
     emit_buffer(scratch_);
     return;
   }
-  if (chunk_.empty()) {
-    chunk_start_time_ = chunk_end_time_ = header.log_time;
-    // Reserve once per chunk: a whole chunk plus one large message.
-    chunk_.reserve(options_.chunk_size + size + 64);
-  }
+  if (chunk_.empty()) chunk_start_time_ = chunk_end_time_ = header.log_time;
+  // A chunk is flushed at the first record that takes it to chunk_size, so
+  // it never holds more than chunk_size plus its largest record: with that
+  // much room the buffer is allocated (and its pages faulted in) once, not
+  // again whenever a record outgrows the last reservation, copying the
+  // chunk so far (page faults were ~1 % of a simulated sequence).
+  largest_record_ = std::max<uint64_t>(largest_record_, size + 64);
+  if (chunk_.capacity() < options_.chunk_size + largest_record_) chunk_.reserve(options_.chunk_size + 2 * largest_record_);
   chunk_start_time_ = std::min(chunk_start_time_, header.log_time);
   chunk_end_time_ = std::max(chunk_end_time_, header.log_time);
   MessageIndex& index = chunk_index_by_channel_[header.channel_id];

@@ -95,6 +95,7 @@ class McapWriter {
   std::vector<MessageIndex> chunk_index_by_channel_;
   std::vector<uint16_t> chunk_channels_;  // ids with entries, in first-seen order
   uint64_t chunk_start_time_ = 0, chunk_end_time_ = 0;
+  uint64_t largest_record_ = 0;  // bytes of the largest Message record so far, with slack
   std::vector<uint8_t> scratch_;
   ByteBuffer compressed_;
 };
