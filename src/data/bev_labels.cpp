@@ -34,13 +34,15 @@ void decode_ground_truth_bev(const io::msg::Image& image, const GroundTruthGrid&
                              const std::string& where, GroundTruthBev* out) {
   auto fail = [&](const std::string& what) { throw_bad_input(where + ": " + what); };
   if (image.header.frame_id != frame) fail("header.frame_id: expected '" + frame + "', found '" + image.header.frame_id + "'");
-  if (image.encoding != "32FC3") fail("encoding: expected '32FC3', found '" + image.encoding + "'");
+  const bool packed = image.encoding == "16SC2";
+  if (!packed && image.encoding != "32FC3") fail("encoding: expected '16SC2' or '32FC3', found '" + image.encoding + "'");
   if (image.is_bigendian) fail("is_bigendian: expected 0 (little endian)");
   if (static_cast<int64_t>(image.width) != grid.width || static_cast<int64_t>(image.height) != grid.height) {
     fail("size: expected " + std::to_string(grid.width) + " x " + std::to_string(grid.height) + " cells, found " +
          std::to_string(image.width) + " x " + std::to_string(image.height));
   }
-  const size_t row = size_t{image.width} * 12;
+  const size_t cell_bytes = packed ? 4 : 12;
+  const size_t row = size_t{image.width} * cell_bytes;
   if (image.step < row) fail("step: expected >= " + std::to_string(row) + ", found " + std::to_string(image.step));
   if (image.data.size() < size_t{image.step} * image.height) {
     fail("data: expected " + std::to_string(size_t{image.step} * image.height) + " bytes, found " +
@@ -53,13 +55,26 @@ void decode_ground_truth_bev(const io::msg::Image& image, const GroundTruthGrid&
   out->ground.resize(cells);
   out->occupied.resize(cells);
   out->sim_class.resize(cells);
-  std::array<float, 3> v;
   for (int iy = 0; iy < grid.height; ++iy) {
     const uint8_t* src = image.data.data() + size_t(iy) * image.step;
     for (int ix = 0; ix < grid.width; ++ix) {
-      std::memcpy(v.data(), src + size_t(ix) * 12, 12);
+      const uint8_t* p = src + size_t(ix) * cell_bytes;
       const size_t k = size_t(iy) * grid.width + ix;
       auto cell = [&] { return "cell (" + std::to_string(iy) + ", " + std::to_string(ix) + ")"; };
+      if (packed) {
+        // Channel 0: ground z in mm; channel 1: class id + 8 x occupancy.
+        const auto z = static_cast<int16_t>(static_cast<uint16_t>(p[0] | p[1] << 8));
+        const int label = static_cast<int16_t>(static_cast<uint16_t>(p[2] | p[3] << 8));
+        if (label < 0 || label > 13 || (label & 7) > 5) {
+          fail(cell() + ": label: expected a class id in 0..5 plus 8 when occupied, found " + std::to_string(label));
+        }
+        out->ground[k] = static_cast<float>(z * 1e-3);
+        out->occupied[k] = static_cast<uint8_t>(label >> 3);
+        out->sim_class[k] = static_cast<uint8_t>(label & 7);
+        continue;
+      }
+      std::array<float, 3> v;
+      std::memcpy(v.data(), p, 12);
       if (!std::isfinite(v[0])) fail(cell() + ": non-finite ground height");
       if (v[1] != 0.f && v[1] != 1.f) fail(cell() + ": occupancy: expected 0 or 1, found " + std::to_string(v[1]));
       if (!(v[2] >= 0.f && v[2] <= 5.f) || v[2] != std::floor(v[2])) {

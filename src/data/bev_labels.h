@@ -4,12 +4,14 @@
 // turns the result into tensors. Torch-free.
 //
 // Source map (one per front sweep, frame lidar_front at the sweep stamp,
-// sensor_msgs/Image 32FC3, little endian): row iy runs along +y, column ix
-// along +x, cell (iy, ix) centred at (x_min + (ix + 1/2) res, y_min +
-// (iy + 1/2) res) of the lidar_front x-y plane; channels 0 = bare-ground z in
-// lidar_front (m), 1 = occupancy 0/1 (something > 0.3 m above the bare
-// ground), 2 = simulator class id (0 none, 1 ground, 2 pile, 3 wall, 4 dump
-// target, 5 rock). The message carries no extent or resolution, so the grid
+// sensor_msgs/Image, little endian): row iy runs along +y, column ix along
+// +x, cell (iy, ix) centred at (x_min + (ix + 1/2) res, y_min + (iy + 1/2)
+// res) of the lidar_front x-y plane. Encoding 16SC2 (the simulator's):
+// channel 0 = bare-ground z in lidar_front in mm, 1 = simulator class id
+// (0 none, 1 ground, 2 pile, 3 wall, 4 dump target, 5 rock) + 8 x occupancy
+// (something > 0.3 m above the bare ground). Encoding 32FC3 (earlier
+// recordings): float channels 0 = bare-ground z (m), 1 = occupancy 0/1,
+// 2 = class id. The message carries no extent or resolution, so the grid
 // is a parameter (GroundTruthGrid, defaults = the simulator's BevSpec).
 //
 // Resampling, per label cell of B's grid (cell = stride x stride pillars):
@@ -69,7 +71,7 @@ struct GroundTruthBev {
   std::vector<uint8_t> sim_class;   // simulator class id 0..5
 };
 
-// Checks the frame id (the recording's front lidar frame), encoding 32FC3,
+// Checks the frame id (the recording's front lidar frame), encoding 16SC2 or 32FC3,
 // little endian, the grid's size, step, finite values, occupancy 0/1 and
 // class ids; errors name `where` and the field.
 void decode_ground_truth_bev(const io::msg::Image& image, const GroundTruthGrid& grid, const std::string& frame,

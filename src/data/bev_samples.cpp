@@ -33,7 +33,9 @@ BevIndex index_ground_truth_bev(const std::string& path, const GroundTruthGrid& 
     cdr.read(height, "height");
     cdr.read(width, "width");
     cdr.read(encoding, "encoding");
-    if (encoding != "32FC3") throw_bad_input(where + ": encoding: expected '32FC3', found '" + encoding + "'");
+    if (encoding != "16SC2" && encoding != "32FC3") {
+      throw_bad_input(where + ": encoding: expected '16SC2' or '32FC3', found '" + encoding + "'");
+    }
     if (static_cast<int64_t>(width) != grid.width || static_cast<int64_t>(height) != grid.height) {
       throw_bad_input(where + ": size: expected " + std::to_string(grid.width) + " x " + std::to_string(grid.height) +
                       " cells (the simulator's default grid), found " + std::to_string(width) + " x " +

@@ -419,10 +419,11 @@ void SequenceRun::record_lidar(int which, int64_t start_ms) {
 }
 
 
-// BEV ground truth (docs/sim.md): 32FC3, row = y cell, column = x cell of
-// the lidar_front frame at the sweep stamp; channels ground height (z in
-// lidar_front), occupancy (0/1: something > 0.3 m above the bare ground),
-// class id (Material).
+// BEV ground truth (docs/sim.md): 16SC2, row = y cell, column = x cell of
+// the lidar_front frame at the sweep stamp; channel 0 the ground height (z
+// in lidar_front) in mm, channel 1 the class id (Material) + 8 x occupancy
+// (something > 0.3 m above the bare ground). A third of the bytes of three
+// float32 channels: recording them was ~8 % of a loading sequence's CPU.
 void SequenceRun::record_bev(int64_t start_ms) {
   auto t0 = CpuClock::now();
   const BevSpec& b = preset_.bev;
@@ -433,9 +434,9 @@ void SequenceRun::record_bev(int64_t start_ms) {
   io::msg::Image img;
   img.header = header(ns(start_ms), "lidar_front");
   img.height = static_cast<uint32_t>(ny), img.width = static_cast<uint32_t>(nx);
-  img.encoding = "32FC3", img.step = static_cast<uint32_t>(nx * 12);
+  img.encoding = "16SC2", img.step = static_cast<uint32_t>(nx * 4);
   img.data.resize(static_cast<size_t>(ny) * img.step);
-  float* out = reinterpret_cast<float*>(img.data.data());
+  uint8_t* out = img.data.data();
   // Cell centres in the world step by the lidar's x and y axes; the ground
   // height in the lidar frame is the third row of lidar_from_world.
   const Vec3 ex = world_from_lidar.R.column(0), ey = world_from_lidar.R.column(1);
@@ -450,10 +451,13 @@ void SequenceRun::record_bev(int64_t start_ms) {
       px[ix] = world_from_lidar.t.x + lx * ex.x + ly * ey.x, py[ix] = world_from_lidar.t.y + lx * ex.y + ly * ey.y;
     }
     scene_.world.classify_many(nx, px.data(), py.data(), ground.data(), top.data(), cls.data());
-    for (int ix = 0; ix < nx; ++ix, out += 3) {
-      out[0] = static_cast<float>(row_z.x * px[ix] + row_z.y * py[ix] + row_z.z * ground[ix] + tz);
-      out[1] = top[ix] - ground[ix] > 0.3 ? 1.f : 0.f;
-      out[2] = static_cast<float>(static_cast<int>(cls[ix]));
+    for (int ix = 0; ix < nx; ++ix, out += 4) {
+      const double z_mm = std::min(std::max(1000 * (row_z.x * px[ix] + row_z.y * py[ix] + row_z.z * ground[ix] + tz), -32767.0), 32767.0);
+      // Rounded half away from zero as lround() does, without the libm call; two's complement.
+      const auto z = static_cast<uint16_t>(static_cast<int>(z_mm + (z_mm < 0 ? -0.5 : 0.5)));
+      const int label = static_cast<int>(cls[ix]) + (top[ix] - ground[ix] > 0.3 ? 8 : 0);
+      out[0] = static_cast<uint8_t>(z), out[1] = static_cast<uint8_t>(z >> 8);  // little endian
+      out[2] = static_cast<uint8_t>(label), out[3] = 0;
     }
   }
   split(&t0, &result_.times.bev);

@@ -202,7 +202,8 @@ TEST(GroundTruthBev, DecodeChecksTheLayout) {
     change(copy);
     return error_of([&] { decode_ground_truth_bev(copy, grid, "lidar_front", "f.mcap: offset 9", &map); });
   };
-  EXPECT_NE(bad([](auto& i) { i.encoding = "32FC1"; }).find("f.mcap: offset 9: encoding: expected '32FC3'"), std::string::npos);
+  EXPECT_NE(bad([](auto& i) { i.encoding = "32FC1"; }).find("f.mcap: offset 9: encoding: expected '16SC2' or '32FC3'"),
+            std::string::npos);
   EXPECT_NE(bad([](auto& i) { i.width = 4; }).find("size: expected 3 x 2 cells, found 4 x 2"), std::string::npos);
   EXPECT_NE(bad([](auto& i) { i.header.frame_id = "base_link"; }).find("frame_id"), std::string::npos);
   EXPECT_NE(bad([](auto& i) { i.data.resize(20); }).find("data: expected 72 bytes"), std::string::npos);
@@ -210,6 +211,40 @@ TEST(GroundTruthBev, DecodeChecksTheLayout) {
             std::string::npos);
   EXPECT_NE(bad([](auto& i) { float v = 0.5f; std::memcpy(i.data.data() + 16, &v, 4); }).find("cell (0, 1): occupancy"),
             std::string::npos);
+}
+
+// The simulator's layout: int16 ground z in mm, int16 class id + 8 x
+// occupancy, little endian; the same cells as the float layout above.
+TEST(GroundTruthBev, DecodeReadsThePackedLayout) {
+  GroundTruthGrid grid;
+  grid.width = 3, grid.height = 2;
+  io::msg::Image image;
+  image.header.frame_id = "lidar_front";
+  image.width = 3, image.height = 2, image.encoding = "16SC2", image.step = 12;
+  const std::vector<int16_t> cells = {-3500, 1, -3500, 10, -3400, 11, -3500, 0, 32767, 13, -32767, 12};
+  for (int16_t v : cells) {
+    image.data.push_back(static_cast<uint8_t>(static_cast<uint16_t>(v) & 0xff));
+    image.data.push_back(static_cast<uint8_t>(static_cast<uint16_t>(v) >> 8));
+  }
+  GroundTruthBev map;
+  decode_ground_truth_bev(image, grid, "lidar_front", "f.mcap", &map);
+  EXPECT_EQ(map.occupied, (std::vector<uint8_t>{0, 1, 1, 0, 1, 1}));
+  EXPECT_EQ(map.sim_class, (std::vector<uint8_t>{1, 2, 3, 0, 5, 4}));
+  EXPECT_FLOAT_EQ(map.ground[0], -3.5f);
+  EXPECT_FLOAT_EQ(map.ground[2], -3.4f);
+  EXPECT_FLOAT_EQ(map.ground[4], 32.767f);
+  EXPECT_FLOAT_EQ(map.ground[5], -32.767f);
+
+  auto bad = [&](auto change) {
+    io::msg::Image copy = image;
+    change(copy);
+    return error_of([&] { decode_ground_truth_bev(copy, grid, "lidar_front", "f.mcap: offset 9", &map); });
+  };
+  EXPECT_NE(bad([](auto& i) { i.data.resize(20); }).find("data: expected 24 bytes"), std::string::npos);
+  EXPECT_NE(bad([](auto& i) { i.step = 8; }).find("step: expected >= 12"), std::string::npos);
+  EXPECT_NE(bad([](auto& i) { i.data[2] = 6; }).find("cell (0, 0): label"), std::string::npos);    // class 6
+  EXPECT_NE(bad([](auto& i) { i.data[6] = 16; }).find("cell (0, 1): label"), std::string::npos);   // 16: no such bit
+  EXPECT_NE(bad([](auto& i) { i.data[11] = 0x80; }).find("cell (0, 2): label"), std::string::npos);  // negative
 }
 
 // On a simulated loading sequence: the pretraining cloud is SampleAssembler's

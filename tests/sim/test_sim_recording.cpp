@@ -101,7 +101,9 @@ TEST(SimRecording, EveryTopicOfSpecWithItsTypeAndLayout) {
   EXPECT_EQ(frames, (std::set<std::string>{"lidar_front", "lidar_rear", "camera_front", "camera_rear", "imu_front",
                                            "imu_rear", "imu_cab"}));
   auto bev = io::decode<io::msg::Image>(r.data["/ground_truth/bev"][0].data(), r.data["/ground_truth/bev"][0].size());
-  EXPECT_EQ(bev.encoding, "32FC3");
+  EXPECT_EQ(bev.encoding, "16SC2");
+  EXPECT_EQ(bev.step, 176u * 4);
+  EXPECT_EQ(bev.data.size(), 176u * 4 * 128);
   EXPECT_EQ(bev.width, 176u);
   EXPECT_EQ(bev.height, 128u);
   EXPECT_EQ(bev.header.frame_id, "lidar_front");
@@ -111,12 +113,19 @@ TEST(SimRecording, EveryTopicOfSpecWithItsTypeAndLayout) {
   EXPECT_EQ(io::time_to_ns(bev.header.stamp), io::time_to_ns(first.header.stamp));
   EXPECT_EQ(r.data["/ground_truth/bev"].size(), r.data["/sensors/lidar_front/points"].size());
   // Class ids and occupancy take only their documented values; the pile is in view.
-  const float* cells = reinterpret_cast<const float*>(bev.data.data());
   std::set<int> classes;
   for (size_t i = 0; i < bev.width * bev.height; ++i) {
-    ASSERT_TRUE(cells[3 * i + 1] == 0.f || cells[3 * i + 1] == 1.f);
-    classes.insert(static_cast<int>(cells[3 * i + 2]));
+    const uint8_t* cell = bev.data.data() + 4 * i;
+    ASSERT_EQ(cell[3], 0);
+    ASSERT_TRUE((cell[2] & 7) <= 5 && cell[2] < 16) << int(cell[2]);
+    classes.insert(cell[2] & 7);
   }
+  // Channel 0 is the ground's z in lidar_front in mm: under the lidar (the
+  // cell at x, y = 0.2 m of the 0.4 m grid from -30.4, -25.6) about its
+  // 3.6 m mount height below, on the gentle start area.
+  const uint8_t* below = bev.data.data() + 4 * (64 * 176 + 76);
+  const int z_mm = static_cast<int16_t>(static_cast<uint16_t>(below[0] | below[1] << 8));
+  EXPECT_NEAR(z_mm, -3600, 300);
   EXPECT_TRUE(classes.count(static_cast<int>(Material::Ground)));
   EXPECT_TRUE(classes.count(static_cast<int>(Material::Pile)));
   EXPECT_TRUE(classes.count(static_cast<int>(Material::DumpTarget)));
