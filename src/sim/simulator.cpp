@@ -436,7 +436,10 @@ void SequenceRun::record_bev(int64_t start_ms) {
   img.height = static_cast<uint32_t>(ny), img.width = static_cast<uint32_t>(nx);
   img.encoding = "16SC2", img.step = static_cast<uint32_t>(nx * 4);
   img.data.resize(static_cast<size_t>(ny) * img.step);
-  uint8_t* out = img.data.data();
+  // Stored as the host's int16 (little endian, as the message says; the
+  // recorder's point clouds assume the same). Not through uint8_t*: a byte
+  // store may alias the row buffers, which kept the loop from vectorising.
+  int16_t* out = reinterpret_cast<int16_t*>(img.data.data());
   // Cell centres in the world step by the lidar's x and y axes; the ground
   // height in the lidar frame is the third row of lidar_from_world.
   const Vec3 ex = world_from_lidar.R.column(0), ey = world_from_lidar.R.column(1);
@@ -451,13 +454,11 @@ void SequenceRun::record_bev(int64_t start_ms) {
       px[ix] = world_from_lidar.t.x + lx * ex.x + ly * ey.x, py[ix] = world_from_lidar.t.y + lx * ex.y + ly * ey.y;
     }
     scene_.world.classify_many(nx, px.data(), py.data(), ground.data(), top.data(), cls.data());
-    for (int ix = 0; ix < nx; ++ix, out += 4) {
+    for (int ix = 0; ix < nx; ++ix, out += 2) {
       const double z_mm = std::min(std::max(1000 * (row_z.x * px[ix] + row_z.y * py[ix] + row_z.z * ground[ix] + tz), -32767.0), 32767.0);
-      // Rounded half away from zero as lround() does, without the libm call; two's complement.
-      const auto z = static_cast<uint16_t>(static_cast<int>(z_mm + (z_mm < 0 ? -0.5 : 0.5)));
-      const int label = static_cast<int>(cls[ix]) + (top[ix] - ground[ix] > 0.3 ? 8 : 0);
-      out[0] = static_cast<uint8_t>(z), out[1] = static_cast<uint8_t>(z >> 8);  // little endian
-      out[2] = static_cast<uint8_t>(label), out[3] = 0;
+      // Rounded half away from zero as lround() does, without the libm call.
+      out[0] = static_cast<int16_t>(z_mm + (z_mm < 0 ? -0.5 : 0.5));
+      out[1] = static_cast<int16_t>(static_cast<int>(cls[ix]) + (top[ix] - ground[ix] > 0.3 ? 8 : 0));
     }
   }
   split(&t0, &result_.times.bev);
