@@ -5,20 +5,40 @@
 // continues in the neighbouring segment; one that leaves past either end of
 // the tunnel escapes through the portal (no return).
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "sim/world.h"
 
 namespace sensvla::sim {
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-}
+
+// What a walk computes per segment from the ray's origin alone (its offset
+// across the segment and along both mitre normals), kept per thread for the
+// last origin and tunnel seen: a camera frame's rays share one origin, a
+// lidar column's beams another, and each ray crosses several segments.
+// Entries are valid while their stamp is the cache's.
+struct OriginTerms {
+  uint64_t stamp = 0;
+  double u0 = 0, om_end = 0, om_start = 0;
+};
+struct OriginCache {
+  uint64_t tunnel = 0, stamp = 0;
+  double x = kInf, y = kInf, z = kInf;
+  std::vector<OriginTerms> terms;
+};
+
+std::atomic<uint64_t> next_tunnel_id{1};
+}  // namespace
 
 void Tunnel::build(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& half_widths,
                    const std::vector<double>& heights, double arch) {
   segments_.clear();
   branches_.clear();
+  id_ = next_tunnel_id.fetch_add(1);
   const size_t n = xs.size();
   double s = 0;
   for (size_t i = 0; i + 1 < n; ++i) {
@@ -123,22 +143,37 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
   const int n = static_cast<int>(segments_.size());
   // The floor is z = 0 in every segment: one division per ray, not per segment.
   const double t_floor = d.z < 0 ? -o.z / d.z : kInf;
+  thread_local OriginCache cache;
+  if (cache.tunnel != id_ || cache.x != o.x || cache.y != o.y || cache.z != o.z) {
+    cache.tunnel = id_, cache.x = o.x, cache.y = o.y, cache.z = o.z;
+    ++cache.stamp;
+    if (cache.terms.size() != segments_.size()) cache.terms.assign(segments_.size(), {});
+  }
   for (int guard = 0; i >= 0 && i < n && guard < 4 * n; ++guard) {
     const TunnelSegment& g = segments_[i];
-    const double px = o.x - g.ax, py = o.y - g.ay;
-    const double u0 = -px * g.ey + py * g.ex, du = -d.x * g.ey + d.y * g.ex;
-    const double s0 = px * g.ex + py * g.ey, ds = d.x * g.ex + d.y * g.ey;
+    OriginTerms& ot = cache.terms[i];
+    if (ot.stamp != cache.stamp) {
+      const double px = o.x - g.ax, py = o.y - g.ay;
+      ot = {cache.stamp, -px * g.ey + py * g.ex, o.x * g.mbx + o.y * g.mby, o.x * g.max_ + o.y * g.may};
+    }
+    const double u0 = ot.u0, du = -d.x * g.ey + d.y * g.ex;
+    // Along the segment (s0 + ds t): only a step face and a branch opening need it.
+    auto along = [&] {
+      const double px = o.x - g.ax, py = o.y - g.ay;
+      return std::pair<double, double>{px * g.ex + py * g.ey, d.x * g.ex + d.y * g.ey};
+    };
     const double w = g.half_width;
     const double u_cur = u0 + du * t_cur, z_cur = o.z + d.z * t_cur;
     // Entered through a joint into a narrower or lower segment: the step face.
     if (std::abs(u_cur) >= w || z_cur >= g.height - g.arch * u_cur * u_cur) {
       if (t_cur > t_max) return false;
+      const double ds = along().second;
       *hit = {t_cur, normalized({-g.ex * (ds > 0 ? 1 : -1), -g.ey * (ds > 0 ? 1 : -1), 0}), Material::Wall};
       return true;
     }
     const double dm_end = d.x * g.mbx + d.y * g.mby, dm_start = d.x * g.max_ + d.y * g.may;
-    // The ray's own offsets along the mitre normals; the planes' constants are the segment's.
-    const double om_end = o.x * g.mbx + o.y * g.mby, om_start = o.x * g.max_ + o.y * g.may;
+    // The origin's offsets along the mitre normals; the planes' constants are the segment's.
+    const double om_end = ot.om_end, om_start = ot.om_start;
     // Straight through: the corridor's cross-section (|u| < w, 0 < z <
     // height - arch u^2) is convex, so a ray inside it where it entered the
     // segment and where it leaves through a mitre is inside in between, and
@@ -196,6 +231,7 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
     if (what == 1) {
       if (g.branch >= 0) {
         const TunnelBranch& b = branches_[g.branch];
+        const auto [s0, ds] = along();
         const double sh = g.s_start + s0 + ds * best, zh = o.z + d.z * best;
         if (b.side == side && sh > b.s0 && sh < b.s1 && zh < b.height) return raycast_branch(b, o, d, best, t_max, hit);
       }

@@ -116,6 +116,7 @@ class Tunnel {
   bool raycast_branch(const TunnelBranch& b, const Vec3& o, const Vec3& d, double t_in, double t_max, Hit* hit) const;
   std::vector<TunnelSegment> segments_;
   std::vector<TunnelBranch> branches_;
+  uint64_t id_ = 0;  // a new one per build(): names this geometry in the walk's per-thread cache
 };
 
 // Per-frame acceleration: objects binned by azimuth as seen from an origin,

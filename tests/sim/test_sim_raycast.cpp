@@ -157,6 +157,30 @@ TEST(SimRaycast, StraightTunnelWallsFloorAndArch) {
   EXPECT_FALSE(t.raycast({20, 0, 1}, {1, 0, 0}, 0, 500, &h));
 }
 
+// The walk keeps per-thread terms of the last ray origin: they belong to
+// one tunnel's geometry, so the same origin in another tunnel, or in the
+// same object built again, gets that geometry's walls (closed form).
+TEST(SimRaycast, TunnelWalkTermsFollowTheGeometry) {
+  Tunnel narrow, wide;
+  narrow.build({0, 10, 20, 30}, {0, 0, 0, 0}, {2.5, 2.5, 2.5}, {5, 5, 5}, 0.2);
+  wide.build({0, 10, 20, 30}, {0, 0, 0, 0}, {3.5, 3.5, 3.5}, {5, 5, 5}, 0.2);
+  const Vec3 o{15, 0, 1}, left{0, 1, 0};
+  Hit h;
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(narrow.raycast(o, left, 1, 100, &h));
+    EXPECT_NEAR(h.t, 2.5, 1e-12);
+    ASSERT_TRUE(wide.raycast(o, left, 1, 100, &h));
+    EXPECT_NEAR(h.t, 3.5, 1e-12);
+  }
+  narrow.build({0, 10, 20, 30}, {1, 1, 1, 1}, {2.5, 2.5, 2.5}, {5, 5, 5}, 0.2);  // moved 1 m left
+  ASSERT_TRUE(narrow.raycast(o, left, 1, 100, &h));
+  EXPECT_NEAR(h.t, 3.5, 1e-12);
+  // Down the corridor from the same origin, straight through two joints to the far portal.
+  EXPECT_FALSE(wide.raycast(o, {1, 0, 0}, 1, 100, &h));
+  ASSERT_TRUE(wide.raycast(o, normalized({10, 0, -1}), 1, 100, &h));
+  EXPECT_NEAR(h.t, std::sqrt(101.0), 1e-9);
+}
+
 // The tunnel walk that skips segments a ray passes straight through
 // against solving every segment, on generated tunnels (curves, width
 // steps at the joints, side galleries): the same hits, the same surfaces.
