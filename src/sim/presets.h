@@ -1,10 +1,9 @@
 // Simulator presets: every sensor's rate, resolution, noise and mount, the
 // per-stream timing faults and the dataset fault shares. `demo` is the
 // cheap set (a 16-channel lidar, small cameras) meant for >= 20x real time
-// on one core (~20x loading, ~20.7x driving, a few % more since:
-// docs/benchmarks.md); `paper`
-// models the paper's sensor set (a 64-channel lidar,
-// VGA cameras) and runs slower. Mounts are in base_link (SPEC §1: the rear
+// on one core (~20x loading, ~20.7x driving on 2026-12-18, a few % more
+// since: docs/benchmarks.md); `paper` models the paper's sensor set (a
+// 64-channel lidar, VGA cameras) and runs slower. Mounts are in base_link (SPEC §1: the rear
 // body, origin at the articulation joint on the ground).
 #pragma once
 

@@ -437,8 +437,9 @@ void SequenceRun::record_bev(int64_t start_ms) {
   img.encoding = "16SC2", img.step = static_cast<uint32_t>(nx * 4);
   img.data.resize(static_cast<size_t>(ny) * img.step);
   // Stored as the host's int16 (little endian, as the message says; the
-  // recorder's point clouds assume the same). Not through uint8_t*: a byte
-  // store may alias the row buffers, which kept the loop from vectorising.
+  // recorder's point clouds assume the same). Not byte by byte through
+  // uint8_t*: such a store may alias the row buffers, so every cell
+  // reloaded them (BEV +0.4 ms per simulated second).
   int16_t* out = reinterpret_cast<int16_t*>(img.data.data());
   // Cell centres in the world step by the lidar's x and y axes; the ground
   // height in the lidar frame is the third row of lidar_from_world.
