@@ -63,8 +63,8 @@ void decode_ground_truth_bev(const io::msg::Image& image, const GroundTruthGrid&
       auto cell = [&] { return "cell (" + std::to_string(iy) + ", " + std::to_string(ix) + ")"; };
       if (packed) {
         // Channel 0: ground z in mm; channel 1: class id + 8 x occupancy.
-        const auto z = static_cast<int16_t>(static_cast<uint16_t>(p[0] | p[1] << 8));
-        const int label = static_cast<int16_t>(static_cast<uint16_t>(p[2] | p[3] << 8));
+        auto int16_at = [&](int at) { return static_cast<int16_t>(static_cast<uint16_t>(p[at] | p[at + 1] << 8)); };
+        const int z = int16_at(0), label = int16_at(2);
         if (label < 0 || label > 13 || (label & 7) > 5) {
           fail(cell() + ": label: expected a class id in 0..5 plus 8 when occupied, found " + std::to_string(label));
         }
