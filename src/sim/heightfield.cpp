@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 
 namespace sensvla::sim {
@@ -182,16 +183,68 @@ bool Heightfield::solve_cell(int i, int j, const Vec3& o, const Vec3& d, const C
   return true;
 }
 
-// Cells of tile (a, b) along [ta, tb], unless the ray passes above the tile.
-bool Heightfield::tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta, double tb,
-                           double* t, Vec3* normal) const {
-  const double zmin = o.z + d.z * (d.z < 0 ? tb : ta);
-  if (zmin > tile_max_[static_cast<size_t>(b) * tx_ + a]) return false;
-  const double cx = r.gx - a * kTile, cy = r.gy - b * kTile;
-  const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
-  return dda(cx, cy, r.dgx, r.dgy, r.igx, r.igy, ta, tb, ncx, ncy, [&](int i, int j, double ca, double cb) {
-    return hit_cell(a * kTile + i, b * kTile + j, o, d, r, ca, cb, t, normal);
-  });
+// The tiles along [t0, t1] and, in each tile the ray might touch, its
+// cells: dda() written out twice, so that the walk state stays in registers
+// and a cell is addressed by one running index. The lowest point of a step
+// is its far end on a falling ray (kDown) and its near end otherwise, a
+// choice made once per ray. The arithmetic is dda()'s, so raycast() and
+// raycast_reference() meet the same cells with the same t.
+template <bool kDown>
+bool Heightfield::walk(const Vec3& o, const Vec3& d, const CellRay& r, double t0, double t1, double* t,
+                       Vec3* normal) const {
+  const double oz = o.z, dz = d.z;
+  const int sx = r.dgx > 0 ? 1 : -1, sy = r.dgy > 0 ? 1 : -1;
+  const float* const cell_max = cell_max_.data();
+  const float* const tile_max = tile_max_.data();
+  const std::ptrdiff_t row = nx_, tile_row = tx_;
+  const double rgx = r.gx, rgy = r.gy, rdgx = r.dgx, rdgy = r.dgy, rigx = r.igx, rigy = r.igy;
+  // Tiles: the cell ray scaled by 1 / kTile, exactly (a power of two).
+  constexpr double kT = 1.0 / kTile;
+  const double gx = rgx * kT, gy = rgy * kT, dgx = rdgx * kT, dgy = rdgy * kT;
+  const double igx = rigx * kTile, igy = rigy * kTile;
+  int a = std::clamp(ifloor(gx + dgx * t0), 0, tx_ - 1);
+  int b = std::clamp(ifloor(gy + dgy * t0), 0, ty_ - 1);
+  const double tdx = std::abs(igx), tdy = std::abs(igy);
+  double tnx = dgx != 0 ? (dgx > 0 ? a + 1 - gx : a - gx) * igx : kInf;
+  double tny = dgy != 0 ? (dgy > 0 ? b + 1 - gy : b - gy) * igy : kInf;
+  const double cdx = std::abs(rigx), cdy = std::abs(rigy);
+  std::ptrdiff_t tile = b * tile_row + a;
+  double ta = t0;
+  while (ta < t1) {
+    const double tb = std::min(std::min(tnx, tny), t1);
+    if (!(oz + dz * (kDown ? tb : ta) > tile_max[tile])) {
+      // The tile's cells along [ta, tb], in tile-local cell units.
+      const double cx = rgx - a * kTile, cy = rgy - b * kTile;
+      const int ncx = std::min(kTile, nx_ - 1 - a * kTile), ncy = std::min(kTile, ny_ - 1 - b * kTile);
+      int i = std::clamp(ifloor(cx + rdgx * ta), 0, ncx - 1);
+      int j = std::clamp(ifloor(cy + rdgy * ta), 0, ncy - 1);
+      double cnx = rdgx != 0 ? (rdgx > 0 ? i + 1 - cx : i - cx) * rigx : kInf;
+      double cny = rdgy != 0 ? (rdgy > 0 ? j + 1 - cy : j - cy) * rigy : kInf;
+      std::ptrdiff_t cell = (static_cast<std::ptrdiff_t>(b) * kTile + j) * row + a * kTile + i;
+      double ca = ta;
+      while (ca < tb) {
+        const double cb = std::min(std::min(cnx, cny), tb);
+        if (!(oz + dz * (kDown ? cb : ca) > cell_max[cell]) &&
+            solve_cell(a * kTile + i, b * kTile + j, o, d, r, ca, cb, t, normal))
+          return true;
+        ca = cb;
+        const bool step_x = cnx <= cny;
+        i += step_x ? sx : 0, j += step_x ? 0 : sy;
+        cell += step_x ? sx : sy * row;
+        cnx += step_x ? cdx : 0.0, cny += step_x ? 0.0 : cdy;
+        if (static_cast<unsigned>(i) >= static_cast<unsigned>(ncx) || static_cast<unsigned>(j) >= static_cast<unsigned>(ncy))
+          break;
+      }
+    }
+    ta = tb;
+    const bool step_x = tnx <= tny;
+    a += step_x ? sx : 0, b += step_x ? 0 : sy;
+    tile += step_x ? sx : sy * tile_row;
+    tnx += step_x ? tdx : 0.0, tny += step_x ? 0.0 : tdy;
+    if (static_cast<unsigned>(a) >= static_cast<unsigned>(tx_) || static_cast<unsigned>(b) >= static_cast<unsigned>(ty_))
+      break;
+  }
+  return false;
 }
 
 bool Heightfield::raycast(const Vec3& o, const Vec3& d, double t_min, double t_max, double* t, Vec3* normal) const {
@@ -217,9 +270,7 @@ bool Heightfield::raycast(const Vec3& o, const Vec3& d, const Vec3& inv_d, doubl
   // Tiles are 8 cells: an exact binary scaling of the cell ray. (A level of
   // 8 x 8-tile maxima above them cost more to enter than it saved once
   // lidar and camera casts start near their hits: docs/benchmarks.md.)
-  constexpr double kT = 1.0 / kTile;
-  return dda(r.gx * kT, r.gy * kT, r.dgx * kT, r.dgy * kT, r.igx * kTile, r.igy * kTile, t0, t1, tx_, ty_,
-             [&](int a, int b, double ta, double tb) { return tile_hit(a, b, o, d, r, ta, tb, t, normal); });
+  return d.z < 0 ? walk<true>(o, d, r, t0, t1, t, normal) : walk<false>(o, d, r, t0, t1, t, normal);
 }
 
 bool Heightfield::footprint(const Vec3& o, const Vec3& d, const Vec3& inv_d, double t_min, double t_max, double* t0,

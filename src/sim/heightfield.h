@@ -87,7 +87,7 @@ class Heightfield {
     double gx, gy, dgx, dgy, igx, igy, inv_cell;
   };
   CellRay cell_ray(const Vec3& o, const Vec3& d, const Vec3& inv_d) const;
-  // The walk's per-cell and per-tile tests are inlined into it; only the
+  // raycast_reference()'s per-cell test, inlined into its walk; only the
   // exact patch solve is a call.
   [[gnu::always_inline]] inline bool hit_cell(int i, int j, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
                                               double tb, double* t, Vec3* normal) const;
@@ -96,8 +96,9 @@ class Heightfield {
 
   double x0_ = 0, y0_ = 0, cell_ = 1, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  [[gnu::always_inline]] inline bool tile_hit(int a, int b, const Vec3& o, const Vec3& d, const CellRay& r, double ta,
-                                              double tb, double* t, Vec3* normal) const;
+  // raycast()'s tile and cell walk over [t0, t1]; kDown: d.z < 0.
+  template <bool kDown>
+  bool walk(const Vec3& o, const Vec3& d, const CellRay& r, double t0, double t1, double* t, Vec3* normal) const;
   int tx_ = 0, ty_ = 0;  // tiles along x and y
   std::vector<float> h_;
   std::vector<float> cell_max_;  // highest corner of cell (i, j) at j * nx + i
