@@ -159,8 +159,9 @@ struct Frame {
   }
   // Sensor noise (mostly luminance, one draw per pixel, as on a Bayer
   // sensor after demosaicing), gain and the tone curve.
-  void expose(const Rgb& c, Rng& rng, uint8_t* px) const {
-    const double n = noise * rng.fast_normal();
+  // z: a standard normal draw.
+  void expose(const Rgb& c, double z, uint8_t* px) const {
+    const double n = noise * z;
     // min/max (not clamp()) compile to branch-free minsd/maxsd, and an int
     // index converts in one instruction where size_t needs a sequence. The
     // three levels are looked up before any byte is stored: a store through
@@ -449,7 +450,7 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
       const Vec3 d = f.ray(u, v);
       Hit hit;
       const bool found = world.raycast(ctx, world_from_optical.t, d, kRange, &hit);
-      f.expose(f.radiance(found, hit, d), rng, rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
+      f.expose(f.radiance(found, hit, d), rng.fast_normal(), rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }
 }
@@ -490,6 +491,11 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
       }
     }
   }
+  // The noise, one draw per pixel in pixel order (as render_camera_exact()
+  // draws it), made in one batch.
+  thread_local std::vector<double> noise;
+  noise.resize(n);
+  rng.fast_normals(noise.data(), n);
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const size_t i = static_cast<size_t>(v) * f.k.width + u;
@@ -497,7 +503,7 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
       const Vec3 d = f.ray(u, v);
       const bool found = object_found[i] || s.hit;
       const Hit hit = object_found[i] ? object_hits[i] : Hit{s.t, s.normal, s.material};
-      f.expose(f.radiance(found, hit, d), rng, rgb->data() + i * 3);
+      f.expose(f.radiance(found, hit, d), noise[i], rgb->data() + i * 3);
     }
   }
 }

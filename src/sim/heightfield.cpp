@@ -72,6 +72,7 @@ bool clip_cells(double g, double dg, double ig, double hi, double* t0, double* t
 
 Heightfield::Heightfield(double x0, double y0, double cell, int nx, int ny, float fill)
     : x0_(x0), y0_(y0), cell_(cell), inv_cell_(1.0 / cell), nx_(nx), ny_(ny), h_(static_cast<size_t>(nx) * ny, fill) {
+  x1_ = x0_ + (nx_ - 1) * cell_, y1_ = y0_ + (ny_ - 1) * cell_;
   tx_ = (nx_ - 1 + kTile - 1) / kTile;
   ty_ = (ny_ - 1 + kTile - 1) / kTile;
   cell_max_.assign(h_.size(), fill);

@@ -30,8 +30,8 @@ class Heightfield {
   double cell() const { return cell_; }
   int nx() const { return nx_; }
   int ny() const { return ny_; }
-  double x1() const { return x0_ + (nx_ - 1) * cell_; }
-  double y1() const { return y0_ + (ny_ - 1) * cell_; }
+  double x1() const { return x1_; }  // x0 + (nx - 1) * cell
+  double y1() const { return y1_; }
   bool empty() const { return nx_ < 2 || ny_ < 2; }
 
   float at(int i, int j) const { return h_[static_cast<size_t>(j) * nx_ + i]; }
@@ -95,6 +95,7 @@ class Heightfield {
                   Vec3* normal) const;
 
   double x0_ = 0, y0_ = 0, cell_ = 1, inv_cell_ = 1;
+  double x1_ = -1, y1_ = -1;  // the far edges, on every footprint test
   int nx_ = 0, ny_ = 0;
   // raycast()'s tile and cell walk over [t0, t1]; kDown: d.z < 0.
   template <bool kDown>

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -38,14 +39,7 @@ class Rng {
   }
   Rng(uint64_t seed, uint64_t index, const std::string& name) : Rng(stream_seed(seed, index, name)) {}
 
-  uint64_t next() {
-    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0], s_[3] ^= s_[1], s_[1] ^= s_[2], s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
+  uint64_t next() { return step(s_[0], s_[1], s_[2], s_[3]); }
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   int integer(int lo, int hi) { return lo + static_cast<int>(uniform() * (hi - lo + 1)); }  // [lo, hi]
@@ -70,7 +64,43 @@ class Rng {
   // bits of one draw (Doornik's fix for their correlation); 98.8 % of draws
   // end at the first comparison.
   double fast_normal() {
+    return ziggurat_normal(ziggurat(), [this] { return next(); });
+  }
+  // n draws of fast_normal(), in order, into out: the same numbers, with
+  // the state in locals for the whole batch, not loaded and stored by every
+  // draw (a camera frame's per-pixel noise).
+  void fast_normals(double* out, size_t n) {
+    uint64_t s0 = s_[0], s1 = s_[1], s2 = s_[2], s3 = s_[3];
+    auto local_next = [&] { return step(s0, s1, s2, s3); };
     const Ziggurat& z = ziggurat();
+    for (size_t i = 0; i < n; ++i) out[i] = ziggurat_normal(z, local_next);
+    s_[0] = s0, s_[1] = s1, s_[2] = s2, s_[3] = s3;
+  }
+
+ private:
+  struct Ziggurat {
+    static constexpr double kR = 3.442619855899;       // start of the tail
+    static constexpr double kV = 9.91256303526217e-3;  // area of each layer
+    uint32_t k[128];
+    double w[128], f[128];
+  };
+  static const Ziggurat& ziggurat();
+  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  // One xoshiro256** step on the state (s0, s1, s2, s3).
+  static uint64_t step(uint64_t& s0, uint64_t& s1, uint64_t& s2, uint64_t& s3) {
+    const uint64_t result = rotl(s1 * 5, 7) * 9;
+    const uint64_t t = s1 << 17;
+    s2 ^= s0, s3 ^= s1, s1 ^= s2, s0 ^= s3;
+    s2 ^= t;
+    s3 = rotl(s3, 45);
+    return result;
+  }
+  // The ziggurat draw, taking its 64-bit words from next(); the layer
+  // index and the 32-bit abscissa come from separate bits of one word
+  // (Doornik's fix for their correlation).
+  template <class Next>
+  static double ziggurat_normal(const Ziggurat& z, Next&& next) {
+    auto uniform = [&] { return static_cast<double>(next() >> 11) * 0x1.0p-53; };
     for (;;) {
       const uint64_t bits = next();
       const int32_t hz = static_cast<int32_t>(bits >> 32);
@@ -88,16 +118,6 @@ class Rng {
       if (z.f[iz] + uniform() * (z.f[iz - 1] - z.f[iz]) < std::exp(-0.5 * x * x)) return x;
     }
   }
-
- private:
-  struct Ziggurat {
-    static constexpr double kR = 3.442619855899;       // start of the tail
-    static constexpr double kV = 9.91256303526217e-3;  // area of each layer
-    uint32_t k[128];
-    double w[128], f[128];
-  };
-  static const Ziggurat& ziggurat();
-  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   uint64_t s_[4];
   double spare_ = 0;
   bool has_spare_ = false;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "sim/presets.h"
 #include "sim/rng.h"
@@ -176,6 +177,23 @@ TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
   const double ref[3] = {0.317311, 0.0455003, 0.0026998};  // P(|x| > k), k = 1, 2, 3
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(double(beyond[k]) / n, ref[k], 5 * std::sqrt(ref[k] / n)) << k;
   EXPECT_NEAR(double(tail) / n, 3.182e-4, 5 * std::sqrt(3.182e-4 / n));  // P(|x| > 3.6)
+}
+
+// The camera draws a frame's noise in one batch; it must be the very draws
+// fast_normal() makes one by one, the tail and wedge fallbacks included,
+// and leave the stream where they leave it.
+TEST(SimNoise, BatchedFastNormalsEqualSingleDraws) {
+  Rng one(31), batch(31);
+  std::vector<double> drawn(300000);
+  batch.fast_normals(drawn.data(), drawn.size());
+  int beyond_r = 0;
+  for (size_t i = 0; i < drawn.size(); ++i) {
+    const double x = one.fast_normal();
+    ASSERT_EQ(x, drawn[i]) << i;
+    beyond_r += std::abs(x) > 3.442619855899;  // drawn by the tail fallback
+  }
+  EXPECT_GT(beyond_r, 20);
+  EXPECT_EQ(one.next(), batch.next());
 }
 
 TEST(SimCamera, IntrinsicsFollowTheFieldOfView) {
