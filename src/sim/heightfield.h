@@ -11,6 +11,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -51,15 +52,26 @@ class Heightfield {
   // update_tiles() only raises it, so it stays a bound after digging.
   double max_slope() const { return max_slope_; }
 
+  // height() from copies of the grid's fields, for a loop that stores
+  // doubles (which might alias the members, so each point would reload
+  // them): the BEV labels sample two grids per cell.
+  struct Sampler {
+    double x0, y0, inv_cell, gx_max, gy_max;
+    const float* h;
+    std::ptrdiff_t row;
+    double height(double x, double y) const {
+      const double gx = std::clamp((x - x0) * inv_cell, 0.0, gx_max);
+      const double gy = std::clamp((y - y0) * inv_cell, 0.0, gy_max);
+      const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+      const double u = gx - i, v = gy - j;
+      const float* p = h + j * row + i;
+      return (1 - v) * ((1 - u) * p[0] + u * p[1]) + v * ((1 - u) * p[row] + u * p[row + 1]);
+    }
+  };
+  Sampler sampler() const { return {x0_, y0_, inv_cell_, nx_ - 1.000001, ny_ - 1.000001, h_.data(), nx_}; }
   // Bilinear height at (x, y); positions outside the grid take the nearest
-  // edge value. Inline: the BEV labels call it twice per cell.
-  double height(double x, double y) const {
-    const double gx = std::clamp((x - x0_) * inv_cell_, 0.0, nx_ - 1.000001);
-    const double gy = std::clamp((y - y0_) * inv_cell_, 0.0, ny_ - 1.000001);
-    const int i = static_cast<int>(gx), j = static_cast<int>(gy);
-    const double u = gx - i, v = gy - j;
-    return (1 - v) * ((1 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1 - u) * at(i, j + 1) + u * at(i + 1, j + 1));
-  }
+  // edge value.
+  double height(double x, double y) const { return sampler().height(x, y); }
   // Gradient (dh/dx, dh/dy) of the bilinear surface at (x, y).
   void gradient(double x, double y, double* dhdx, double* dhdy) const;
 

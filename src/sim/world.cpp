@@ -151,28 +151,51 @@ double World::pile_material(double x, double y) const {
 
 double World::surface_height(double x, double y) const { return ground_height(x, y) + pile_material(x, y); }
 
+namespace {
+
+// classify() with what it reads of the world copied once (see
+// Heightfield::Sampler): the BEV labels call it for every cell.
+struct Classifier {
+  explicit Classifier(const World& w)
+      : terrain(w.terrain.sampler()), pile(w.pile.sampler()), has_terrain(!w.terrain.empty()),
+        has_pile(!w.pile.empty()), underground(w.underground), px0(w.pile.x0()), py0(w.pile.y0()),
+        px1(w.pile.x1()), py1(w.pile.y1()), lx0(w.layer_x0), ly0(w.layer_y0), l_inv(w.layer_inv_cell),
+        lnx(w.layer_nx), lny(w.layer_ny), layer_class(w.layer_class.data()), layer_top(w.layer_top.data()) {}
+
+  void operator()(double x, double y, double* ground, double* top, Material* cls) const {
+    const double g = has_terrain ? terrain.height(x, y) : 0.0;
+    double m = 0;  // pile_material(x, y), without a second ground lookup
+    if (has_pile && x >= px0 && y >= py0 && x <= px1 && y <= py1) m = std::max(0.0, pile.height(x, y) - g);
+    double t = g + m;
+    Material c = m > 0.05 ? Material::Pile : Material::Ground;
+    const double fi = (x - lx0) * l_inv, fj = (y - ly0) * l_inv;
+    if (!(fi >= 0 && fj >= 0 && fi < lnx && fj < lny)) {
+      if (underground) c = Material::Wall, t = g + 5;  // solid rock around the tunnel
+    } else {
+      const size_t k = static_cast<size_t>(fj) * lnx + static_cast<size_t>(fi);  // floor: both are >= 0
+      if (layer_class[k] != 0 && layer_top[k] > t) t = layer_top[k], c = static_cast<Material>(layer_class[k]);
+    }
+    *ground = g, *top = t, *cls = c;
+  }
+
+  Heightfield::Sampler terrain, pile;
+  bool has_terrain, has_pile, underground;
+  double px0, py0, px1, py1;
+  double lx0, ly0, l_inv;
+  int lnx, lny;
+  const uint8_t* layer_class;
+  const float* layer_top;
+};
+
+}  // namespace
+
 void World::classify(double x, double y, int /*segment_hint*/, double* ground, double* top, Material* cls) const {
-  const double g = ground_height(x, y);
-  double m = 0;  // pile_material(x, y), without a second ground lookup
-  if (!pile.empty() && x >= pile.x0() && y >= pile.y0() && x <= pile.x1() && y <= pile.y1())
-    m = std::max(0.0, pile.height(x, y) - g);
-  *ground = g;
-  *top = g + m;
-  *cls = m > 0.05 ? Material::Pile : Material::Ground;
-  const double fi = (x - layer_x0) * layer_inv_cell, fj = (y - layer_y0) * layer_inv_cell;
-  if (!(fi >= 0 && fj >= 0 && fi < layer_nx && fj < layer_ny)) {
-    if (underground) *cls = Material::Wall, *top = *ground + 5;  // solid rock around the tunnel
-    return;
-  }
-  const size_t k = static_cast<size_t>(fj) * layer_nx + static_cast<size_t>(fi);  // floor: both are >= 0
-  if (layer_class[k] != 0 && layer_top[k] > *top) {
-    *top = layer_top[k];
-    *cls = static_cast<Material>(layer_class[k]);
-  }
+  Classifier(*this)(x, y, ground, top, cls);
 }
 
 void World::classify_many(int n, const double* x, const double* y, double* ground, double* top, Material* cls) const {
-  for (int i = 0; i < n; ++i) classify(x[i], y[i], -1, &ground[i], &top[i], &cls[i]);
+  const Classifier classify(*this);
+  for (int i = 0; i < n; ++i) classify(x[i], y[i], &ground[i], &top[i], &cls[i]);
 }
 
 void World::bound_object(size_t index, Vec3* centre, double* radius) const {

@@ -175,8 +175,8 @@ struct World {
 
   // Per-cell BEV query: bare ground height, top height, class.
   void classify(double x, double y, int segment_hint, double* ground, double* top, Material* cls) const;
-  // classify() at n points (x[i], y[i]), with classify() inlined into the
-  // loop (the BEV labels: one call per row of cells).
+  // classify() at n points (x[i], y[i]), with what it reads of the world
+  // copied once for the loop (the BEV labels: one call per row of cells).
   void classify_many(int n, const double* x, const double* y, double* ground, double* top, Material* cls) const;
 
   RayContext prepare(const Vec3& origin, double range, int segment_hint) const;
