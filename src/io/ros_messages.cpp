@@ -347,6 +347,11 @@ size_t capacity_hint(const PointCloud2& m) { return m.data.size() + 64 * m.field
 size_t capacity_hint(const CompressedImage& m) { return m.data.size() + 256; }
 size_t capacity_hint(const Image& m) { return m.data.size() + 256; }
 size_t capacity_hint(const TFMessage& m) { return 256 + 160 * m.transforms.size(); }
+// Two 6 x 6 covariances and the pose and twist: 85 doubles (680 bytes),
+// beyond the default guess, so every odometry message was encoded twice
+// with an exception between (2.2 -> 0.3 us an encode on the dev VM).
+size_t capacity_hint(const Odometry& m) { return 768 + m.header.frame_id.size() + m.child_frame_id.size(); }
+size_t capacity_hint(const String& m) { return 64 + m.data.size(); }
 size_t capacity_hint(const JointState& m) {
   return 256 + 40 * (m.name.size() + m.position.size() + m.velocity.size() + m.effort.size());
 }

@@ -143,6 +143,31 @@ TEST(Cdr, RandomRoundTripsOfEveryTypeInBothByteOrders) {
   }
 }
 
+// The encoder sizes its buffer from a guess per type and starts over with
+// twice the room when the message does not fit: long joint names overrun
+// the joint-state guess several times; the bytes must be those of a
+// buffer that was large enough from the start (the odometry guess fits).
+TEST(Cdr, EncodingThatOutgrowsItsGuessIsRetriedWhole) {
+  msg::JointState js;
+  for (int k = 0; k < 3; ++k) {
+    js.name.push_back(std::string(700 + k, static_cast<char>('a' + k)));
+    js.position.push_back(0.5 * k), js.velocity.push_back(-k), js.effort.push_back(2.0 * k);
+  }
+  const std::vector<uint8_t> bytes = encode(js);
+  CdrWriter w(false, 1 << 16);
+  w.write(js.header.stamp.sec), w.write(js.header.stamp.nanosec), w.write(js.header.frame_id);
+  w.write(js.name), w.write(js.position), w.write(js.velocity), w.write(js.effort);
+  EXPECT_EQ(bytes, w.take());
+  EXPECT_EQ(decode<msg::JointState>(bytes.data(), bytes.size()).name, js.name);
+  msg::Odometry odom;
+  odom.header.frame_id = "odom", odom.child_frame_id = "base_link";
+  for (int k = 0; k < 36; ++k) odom.pose.covariance[k] = k, odom.twist.covariance[k] = -k;
+  const std::vector<uint8_t> ob = encode(odom);
+  const msg::Odometry back = decode<msg::Odometry>(ob.data(), ob.size());
+  EXPECT_EQ(back.child_frame_id, "base_link");
+  EXPECT_EQ(back.twist.covariance[35], -35);
+}
+
 TEST(Cdr, EveryTruncationFailsWithTypeFieldAndOffset) {
   for (const auto& s : testing::one_of_each(7)) {
     for (size_t n = 0; n < s.cdr.size(); ++n) {
