@@ -33,6 +33,27 @@ double lidar_elevation(const LidarSpec& spec, int ring) {
 
 double lidar_azimuth(const LidarSpec& spec, int column) { return 2 * M_PI * column / spec.columns; }
 
+namespace {
+
+// The columns' azimuth cosines and sines, kept per thread for the last
+// column count seen: a sweep took ~0.5 % of a sequence's CPU in sincos.
+struct AzimuthTable {
+  int columns = -1;
+  std::vector<double> cos, sin;
+};
+const AzimuthTable& azimuth_table(const LidarSpec& spec) {
+  thread_local AzimuthTable table;
+  if (table.columns != spec.columns) {
+    table.cos.resize(spec.columns), table.sin.resize(spec.columns);
+    for (int c = 0; c < spec.columns; ++c)
+      table.cos[c] = std::cos(lidar_azimuth(spec, c)), table.sin[c] = std::sin(lidar_azimuth(spec, c));
+    table.columns = spec.columns;
+  }
+  return table;
+}
+
+}  // namespace
+
 void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<Pose(double)>& pose_at,
                  int segment_hint, Rng& rng, std::vector<LidarPoint>* out, bool fans) {
   out->clear();
@@ -42,6 +63,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
     el[r] = lidar_elevation(spec, r), ce[r] = std::cos(el[r]), se[r] = std::sin(el[r]);
     inv_ce[r] = 1 / ce[r];  // the bound below is on each beam's critical path: a multiply, not a division
   }
+  const AzimuthTable& azimuths = azimuth_table(spec);
   const Pose start = pose_at(0);
   const RayContext ctx = world.prepare(start.t, spec.max_range, segment_hint);
   // A column's beams are a fan in the plane of the lidar's z axis and the
@@ -63,7 +85,7 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
   for (int c = 0; c < spec.columns; ++c) {
     const double tc = period * c / spec.columns;
     const Pose pose = pose_at(tc);
-    const double ca = std::cos(lidar_azimuth(spec, c)), sa = std::sin(lidar_azimuth(spec, c));
+    const double ca = azimuths.cos[c], sa = azimuths.sin[c];
     const bool bounded = fans && world.fan_bounded(pose.t, pose.R.column(2));  // up axis: the lidar's z
     if (fans) {
       const int last = spec.channels - 1;
