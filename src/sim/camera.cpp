@@ -493,9 +493,9 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   }
   // The noise, one draw per pixel in pixel order (as render_camera_exact()
   // draws it), made in one batch.
-  thread_local std::vector<double> noise;
-  noise.resize(n);
-  rng.fast_normals(noise.data(), n);
+  thread_local std::vector<double> draws;
+  draws.resize(n);
+  rng.fast_normals(draws.data(), n);
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const size_t i = static_cast<size_t>(v) * f.k.width + u;
@@ -503,7 +503,7 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
       const Vec3 d = f.ray(u, v);
       const bool found = object_found[i] || s.hit;
       const Hit hit = object_found[i] ? object_hits[i] : Hit{s.t, s.normal, s.material};
-      f.expose(f.radiance(found, hit, d), noise[i], rgb->data() + i * 3);
+      f.expose(f.radiance(found, hit, d), draws[i], rgb->data() + i * 3);
     }
   }
 }

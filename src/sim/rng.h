@@ -95,9 +95,7 @@ class Rng {
     s3 = rotl(s3, 45);
     return result;
   }
-  // The ziggurat draw, taking its 64-bit words from next(); the layer
-  // index and the 32-bit abscissa come from separate bits of one word
-  // (Doornik's fix for their correlation).
+  // fast_normal()'s ziggurat, taking its 64-bit words from next().
   template <class Next>
   static double ziggurat_normal(const Ziggurat& z, Next&& next) {
     auto uniform = [&] { return static_cast<double>(next() >> 11) * 0x1.0p-53; };

@@ -36,7 +36,8 @@ double lidar_azimuth(const LidarSpec& spec, int column) { return 2 * M_PI * colu
 namespace {
 
 // The columns' azimuth cosines and sines, kept per thread for the last
-// column count seen: a sweep took ~0.5 % of a sequence's CPU in sincos.
+// column count seen (sincos on every sweep was ~0.3 % of a sequence's
+// instructions).
 struct AzimuthTable {
   int columns = -1;
   std::vector<double> cos, sin;
