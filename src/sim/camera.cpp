@@ -6,6 +6,7 @@
 // lattice and fills smooth blocks from the corners' tangent planes.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sim/sensors.h"
 
@@ -56,8 +57,9 @@ Rgb sky(const Vec3& d, const Vec3& sun) {
 // A spot with what shading needs of it per pixel worked out once a frame.
 struct Lamp {
   Vec3 position, direction;
-  double cos_half, cos_half2;  // cone half-angle cosine and its square
-  double ramp;                 // 3 / (1 - cos_half): the cone's soft edge
+  double cos_half;  // cone half-angle cosine
+  double reach2;    // its square, or -infinity where it is negative
+  double ramp;      // 3 / (1 - cos_half): the cone's soft edge
   double power;
 };
 
@@ -75,9 +77,10 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<Lamp>& 
     for (const Lamp& s : lights) {
       const Vec3 l = s.position - p;
       const double r2 = dot(l, l), along = -dot(l, s.direction);  // along = axis * r
-      // Outside the cone (axis <= cos_half) without the square root, for the
-      // many points a spot does not reach.
-      if (s.cos_half >= 0 && (along <= 0 || along * along <= s.cos_half2 * r2)) continue;
+      // Outside the cone (axis <= cos_half) without the square root or a
+      // branch on the sign of along, for the many points a spot does not
+      // reach (reach2 is -inf for a cone wider than a half-space).
+      if (along * std::abs(along) <= s.reach2 * r2) continue;
       // Irradiance power * cone * max(0, n.l / r) / (r^2 + 1): one division,
       // inv = 1 / (r (r^2 + 1)), serves it and axis = along / r.
       const double inv = 1.0 / (std::sqrt(r2) * (r2 + 1.0));
@@ -105,7 +108,9 @@ std::vector<Lamp> spots_in_view(const std::vector<Spot>& lights, const Pose& wor
   std::vector<Lamp> out;
   for (const Spot& s : lights)
     if (!spot_behind_camera(s, world_from_optical))
-      out.push_back({s.position, s.direction, s.cos_half, s.cos_half * s.cos_half, 3 / (1 - s.cos_half), s.power});
+      out.push_back({s.position, s.direction, s.cos_half,
+                     s.cos_half >= 0 ? s.cos_half * s.cos_half : -std::numeric_limits<double>::infinity(),
+                     3 / (1 - s.cos_half), s.power});
   return out;
 }
 
@@ -265,15 +270,15 @@ std::vector<ObjectRect> object_rects(const Frame& f) {
   return rects;
 }
 
-// The static-scene hit of one pixel, cast or filled in. Whether it is
-// known yet lives in a separate byte per pixel (Lattice::state_), so a new
-// frame resets 1 byte a pixel, not the whole sample.
-struct StaticSample {
+// The static-scene hit of one pixel, cast or filled in: a Hit (read in
+// place by the shading, and written in place by the cast; t, normal and
+// material mean nothing where hit is false) with the flag in its tail
+// padding. Whether it is known yet lives in a separate byte per pixel
+// (Lattice::state_), so a new frame resets 1 byte a pixel, not the sample.
+struct StaticSample : Hit {
   bool hit;
-  Material material;
-  double t;
-  Vec3 normal;
 };
+static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag sits in the Hit's padding");
 
 // Block refinement over the static scene (see sensors.h).
 class Lattice {
@@ -315,11 +320,9 @@ class Lattice {
     const size_t i = index(u, v);
     StaticSample& s = s_[i];
     if (state_[i] == Cast) return s;
-    Hit h;
     state_[i] = Cast;
     ++casts_;
-    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), fans_ ? fan_start(u, v) : 0.0, kRange, &h);
-    s.t = h.t, s.normal = h.normal, s.material = h.material;
+    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), fans_ ? fan_start(u, v) : 0.0, kRange, &s);
     return s;
   }
 
@@ -501,9 +504,9 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
       const size_t i = static_cast<size_t>(v) * f.k.width + u;
       const StaticSample& s = samples[i];
       const Vec3 d = f.ray(u, v);
-      const bool found = object_found[i] || s.hit;
-      const Hit hit = object_found[i] ? object_hits[i] : Hit{s.t, s.normal, s.material};
-      f.expose(f.radiance(found, hit, d), draws[i], rgb->data() + i * 3);
+      const bool object = object_found[i];
+      const Hit& hit = object ? object_hits[i] : static_cast<const Hit&>(s);
+      f.expose(f.radiance(object || s.hit, hit, d), draws[i], rgb->data() + i * 3);
     }
   }
 }
