@@ -12,6 +12,9 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace sensvla::sim {
 
@@ -66,14 +69,19 @@ class Rng {
   double fast_normal() {
     return ziggurat_normal(ziggurat(), [this] { return next(); });
   }
-  // n draws of fast_normal(), in order, into out: the same numbers, with
-  // the state in locals for the whole batch, not loaded and stored by every
-  // draw (a camera frame's per-pixel noise).
-  void fast_normals(double* out, size_t n) {
+  // Camera pixel noise: the sum of one draw's eight bytes, centred and
+  // scaled to unit variance (Irwin-Hall with n = 8: mean 1020, variance
+  // 8 (256^2 - 1) / 12 = 43690). Its share beyond 1 and 2 sigma is within
+  // 4 % of the normal's; its tails are lighter (0.61 of the normal's beyond
+  // 3 sigma) and end at 4.88 sigma, i.e. at 10-15 levels of an 8-bit pixel.
+  // One draw and a few integer operations, where the ziggurat costs about
+  // twice that (docs/sim.md).
+  double pixel_noise() { return byte_sum_normal(next()); }
+  // n draws of pixel_noise(), in order, into out, with the state in locals
+  // for the whole batch (a camera frame's per-pixel noise).
+  void pixel_noises(double* out, size_t n) {
     uint64_t s0 = s_[0], s1 = s_[1], s2 = s_[2], s3 = s_[3];
-    auto local_next = [&] { return step(s0, s1, s2, s3); };
-    const Ziggurat& z = ziggurat();
-    for (size_t i = 0; i < n; ++i) out[i] = ziggurat_normal(z, local_next);
+    for (size_t i = 0; i < n; ++i) out[i] = byte_sum_normal(step(s0, s1, s2, s3));
     s_[0] = s0, s_[1] = s1, s_[2] = s2, s_[3] = s3;
   }
 
@@ -94,6 +102,18 @@ class Rng {
     s2 ^= t;
     s3 = rotl(s3, 45);
     return result;
+  }
+  static double byte_sum_normal(uint64_t bits) {
+#if defined(__SSE2__)
+    // One psadbw: the sum of absolute differences of the eight bytes from zero.
+    const __m128i sad = _mm_sad_epu8(_mm_cvtsi64_si128(static_cast<long long>(bits)), _mm_setzero_si128());
+    const int sum = _mm_cvtsi128_si32(sad);
+#else
+    constexpr uint64_t kEven = 0x00FF00FF00FF00FFull;
+    const uint64_t pairs = (bits & kEven) + ((bits >> 8) & kEven);  // four 16-bit sums of two bytes
+    const auto sum = static_cast<int>((pairs * 0x0001000100010001ull) >> 48);  // their total, <= 2040
+#endif
+    return (sum - 1020) * 0.004784196154532612;  // 1 / sqrt(43690)
   }
   // fast_normal()'s ziggurat, taking its 64-bit words from next().
   template <class Next>

@@ -4,6 +4,7 @@
 // axis (rotated by its tilt), and a known rotation rate reads back.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -179,21 +180,50 @@ TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
   EXPECT_NEAR(double(tail) / n, 3.182e-4, 5 * std::sqrt(3.182e-4 / n));  // P(|x| > 3.6)
 }
 
-// The camera draws a frame's noise in one batch; it must be the very draws
-// fast_normal() makes one by one, the tail and wedge fallbacks included,
-// and leave the stream where they leave it.
-TEST(SimNoise, BatchedFastNormalsEqualSingleDraws) {
-  Rng one(31), batch(31);
-  std::vector<double> drawn(300000);
-  batch.fast_normals(drawn.data(), drawn.size());
-  int beyond_r = 0;
-  for (size_t i = 0; i < drawn.size(); ++i) {
-    const double x = one.fast_normal();
-    ASSERT_EQ(x, drawn[i]) << i;
-    beyond_r += std::abs(x) > 3.442619855899;  // drawn by the tail fallback
+// The camera's pixel noise, the centred sum of a draw's eight bytes,
+// against its exact law (eight uniform bytes convolved here, not by the
+// bit arithmetic under test): unit variance, the share beyond 1, 2 and 3
+// sigma, nothing beyond 1020 / sqrt(43690); and a frame's batch is the very
+// draws pixel_noise() makes one by one, leaving the stream where they do.
+TEST(SimNoise, PixelNoiseFollowsTheSumOfEightBytes) {
+  std::vector<double> law{1.0};  // P(sum = s) of k bytes
+  for (int k = 0; k < 8; ++k) {
+    std::vector<double> next(law.size() + 255, 0.0);
+    for (size_t s = 0; s < law.size(); ++s)
+      for (int b = 0; b < 256; ++b) next[s + b] += law[s] / 256;
+    law = next;
   }
-  EXPECT_GT(beyond_r, 20);
+  const double scale = 1 / std::sqrt(8 * (256.0 * 256 - 1) / 12);
+  double ref[3] = {0, 0, 0};
+  for (size_t s = 0; s < law.size(); ++s)
+    for (int k = 0; k < 3; ++k) ref[k] += std::abs((double(s) - 1020) * scale) > k + 1 ? law[s] : 0;
+  EXPECT_NEAR(ref[2], 0.00164, 0.00001);  // lighter-tailed than the normal's 0.0027
+
+  Rng one(31), batch(31);
+  std::vector<double> drawn(2000000);
+  batch.pixel_noises(drawn.data(), drawn.size());
+  double s1 = 0, s2 = 0, largest = 0;
+  int beyond[3] = {0, 0, 0};
+  for (size_t i = 0; i < drawn.size(); ++i) {
+    const double x = one.pixel_noise();
+    ASSERT_EQ(x, drawn[i]) << i;
+    s1 += x, s2 += x * x, largest = std::max(largest, std::abs(x));
+    for (int k = 0; k < 3; ++k) beyond[k] += std::abs(x) > k + 1;
+  }
   EXPECT_EQ(one.next(), batch.next());
+  Rng words(31);  // the draws again, their bytes summed one by one
+  for (size_t i = 0; i < 1000; ++i) {
+    const uint64_t w = words.next();
+    int sum = 0;
+    for (int b = 0; b < 8; ++b) sum += static_cast<int>((w >> (8 * b)) & 255);
+    ASSERT_DOUBLE_EQ(drawn[i], (sum - 1020) * scale) << i;
+  }
+  const double n = double(drawn.size()), mean = s1 / n;
+  EXPECT_NEAR(mean, 0, 5 / std::sqrt(n));
+  EXPECT_NEAR(s2 / n - mean * mean, 1, 0.004);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(beyond[k] / n, ref[k], 5 * std::sqrt(ref[k] / n)) << k;
+  EXPECT_LE(largest, 1020 * scale);
+  EXPECT_GT(largest, 3.8);  // the tails are there, only lighter
 }
 
 TEST(SimCamera, IntrinsicsFollowTheFieldOfView) {
