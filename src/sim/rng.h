@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <string>
 #include <vector>
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(__x86_64__)
 #include <emmintrin.h>
 #endif
 
@@ -104,8 +104,9 @@ class Rng {
     return result;
   }
   static double byte_sum_normal(uint64_t bits) {
-#if defined(__SSE2__)
-    // One psadbw: the sum of absolute differences of the eight bytes from zero.
+#if defined(__SSE2__) && defined(__x86_64__)
+    // One psadbw (the sum of the eight bytes' distances from zero); the
+    // 64-bit move into an SSE register needs x86-64.
     const __m128i sad = _mm_sad_epu8(_mm_cvtsi64_si128(static_cast<long long>(bits)), _mm_setzero_si128());
     const int sum = _mm_cvtsi128_si32(sad);
 #else
