@@ -453,7 +453,7 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
       const Vec3 d = f.ray(u, v);
       Hit hit;
       const bool found = world.raycast(ctx, world_from_optical.t, d, kRange, &hit);
-      f.expose(f.radiance(found, hit, d), rng.pixel_noise(), rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
+      f.expose(f.radiance(found, hit, d), rng.bounded_normal(), rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }
 }
@@ -498,7 +498,7 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   // draws it), made in one batch.
   thread_local std::vector<double> draws;
   draws.resize(n);
-  rng.pixel_noises(draws.data(), n);
+  rng.bounded_normals(draws.data(), n);
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const size_t i = static_cast<size_t>(v) * f.k.width + u;

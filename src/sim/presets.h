@@ -24,7 +24,7 @@ struct LidarSpec {
   int columns = 512;           // firings per revolution
   double rate_hz = 10;
   double min_range = 0.8, max_range = 80;  // m
-  double range_noise = 0.02;   // m, Gaussian sigma
+  double range_noise = 0.02;   // m, sigma (Rng::bounded_normal: near-Gaussian, ends at 4.88 sigma)
   double dropout = 0.02;       // base probability that a return is lost
   Mount mount;
 };

@@ -69,17 +69,18 @@ class Rng {
   double fast_normal() {
     return ziggurat_normal(ziggurat(), [this] { return next(); });
   }
-  // Camera pixel noise: the sum of one draw's eight bytes, centred and
+  // Sensor noise where the far tails do not matter (camera pixels, lidar
+  // range and intensity): the sum of one draw's eight bytes, centred and
   // scaled to unit variance (Irwin-Hall with n = 8: mean 1020, variance
   // 8 (256^2 - 1) / 12 = 43690). Its share beyond 1 and 2 sigma is within
   // 4 % of the normal's; its tails are lighter (0.61 of the normal's beyond
-  // 3 sigma) and end at 4.88 sigma, i.e. at 10-15 levels of an 8-bit pixel.
-  // One draw and a few integer operations, where the ziggurat costs about
-  // twice that (docs/sim.md).
-  double pixel_noise() { return byte_sum_normal(next()); }
-  // n draws of pixel_noise(), in order, into out, with the state in locals
-  // for the whole batch (a camera frame's per-pixel noise).
-  void pixel_noises(double* out, size_t n) {
+  // 3 sigma) and end at 4.88 sigma (10-15 levels of an 8-bit pixel, 7-10 cm
+  // of lidar range). One draw and a few integer operations, where the
+  // ziggurat costs about twice that (docs/sim.md).
+  double bounded_normal() { return byte_sum_normal(next()); }
+  // n draws of bounded_normal(), in order, into out, with the state in
+  // locals for the whole batch (a camera frame's per-pixel noise).
+  void bounded_normals(double* out, size_t n) {
     uint64_t s0 = s_[0], s1 = s_[1], s2 = s_[2], s3 = s_[3];
     for (size_t i = 0; i < n; ++i) out[i] = byte_sum_normal(step(s0, s1, s2, s3));
     s_[0] = s0, s_[1] = s1, s_[2] = s2, s_[3] = s3;

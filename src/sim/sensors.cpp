@@ -118,8 +118,8 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
       const double strength = reflectivity(hit.material) * cos_inc;
       const double frac = hit.t / spec.max_range;
       if (rng.chance(spec.dropout + 0.15 * frac * frac * frac + (strength < 0.03 ? 0.5 : 0.0))) continue;
-      const double range = hit.t + spec.range_noise * rng.fast_normal();
-      const double intensity = clamp(255 * strength * (1 + 0.05 * rng.fast_normal()), 0.0, 255.0);
+      const double range = hit.t + spec.range_noise * rng.bounded_normal();
+      const double intensity = clamp(255 * strength * (1 + 0.05 * rng.bounded_normal()), 0.0, 255.0);
       out->push_back({static_cast<float>(range * ds.x), static_cast<float>(range * ds.y),
                       static_cast<float>(range * ds.z), static_cast<float>(intensity), static_cast<float>(tc),
                       static_cast<uint16_t>(r)});

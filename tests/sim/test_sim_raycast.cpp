@@ -452,7 +452,7 @@ void check_sweep_noise(double sigma) {
   std::vector<LidarPoint> pts;
   lidar_sweep(spec, w, [&](double) { return pose; }, 0, rng, &pts);
   ASSERT_GT(pts.size(), 2000u);
-  double sum = 0, sum2 = 0;
+  double sum = 0, sum2 = 0, largest = 0;
   int on_post = 0;
   for (const LidarPoint& p : pts) {
     const double range = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
@@ -465,7 +465,7 @@ void check_sweep_noise(double sigma) {
     Hit h;
     if (ray_cylinder(w.cylinders[0], o, dw, 0, ref, &h)) ref = h.t, ++on_post;
     const double e = range - ref;
-    sum += e, sum2 += e * e;
+    sum += e, sum2 += e * e, largest = std::max(largest, std::abs(e));
     EXPECT_GE(p.t, 0.f);
     EXPECT_LT(p.t, 0.1f);
   }
@@ -476,6 +476,9 @@ void check_sweep_noise(double sigma) {
   } else {
     EXPECT_NEAR(mean, 0, 4 * sigma / std::sqrt(n));
     EXPECT_NEAR(rms, sigma, 0.05 * sigma);
+    // Rng::bounded_normal ends at 1020 / sqrt(43690) = 4.88 sigma (plus float storage).
+    EXPECT_LE(largest, 4.88 * sigma + 2e-4);
+    EXPECT_GT(largest, 3 * sigma);
   }
 }
 

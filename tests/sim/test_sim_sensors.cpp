@@ -158,7 +158,7 @@ TEST(SimCamera, SpotsBehindTheCameraLightNothingInView) {
   EXPECT_FALSE(spot_behind_camera(reversing, rear));
 }
 
-// The sensor-noise normal (ziggurat) against N(0, 1): moments, the share
+// The IMUs' noise normal (ziggurat) against N(0, 1): moments, the share
 // beyond 1, 2 and 3 sigma, and tails beyond the 3.44 sigma of its base layer.
 TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
   Rng rng(12);
@@ -180,12 +180,13 @@ TEST(SimNoise, FastNormalFollowsTheNormalLaw) {
   EXPECT_NEAR(double(tail) / n, 3.182e-4, 5 * std::sqrt(3.182e-4 / n));  // P(|x| > 3.6)
 }
 
-// The camera's pixel noise, the centred sum of a draw's eight bytes,
+// The camera's pixel noise and the lidar's range and intensity noise
+// (Rng::bounded_normal), the centred sum of a draw's eight bytes,
 // against its exact law (eight uniform bytes convolved here, not by the
 // bit arithmetic under test): unit variance, the share beyond 1, 2 and 3
 // sigma, nothing beyond 1020 / sqrt(43690); and a frame's batch is the very
-// draws pixel_noise() makes one by one, leaving the stream where they do.
-TEST(SimNoise, PixelNoiseFollowsTheSumOfEightBytes) {
+// draws bounded_normal() makes one by one, leaving the stream where they do.
+TEST(SimNoise, BoundedNormalFollowsTheSumOfEightBytes) {
   std::vector<double> law{1.0};  // P(sum = s) of k bytes
   for (int k = 0; k < 8; ++k) {
     std::vector<double> next(law.size() + 255, 0.0);
@@ -201,11 +202,11 @@ TEST(SimNoise, PixelNoiseFollowsTheSumOfEightBytes) {
 
   Rng one(31), batch(31);
   std::vector<double> drawn(2000000);
-  batch.pixel_noises(drawn.data(), drawn.size());
+  batch.bounded_normals(drawn.data(), drawn.size());
   double s1 = 0, s2 = 0, largest = 0;
   int beyond[3] = {0, 0, 0};
   for (size_t i = 0; i < drawn.size(); ++i) {
-    const double x = one.pixel_noise();
+    const double x = one.bounded_normal();
     ASSERT_EQ(x, drawn[i]) << i;
     s1 += x, s2 += x * x, largest = std::max(largest, std::abs(x));
     for (int k = 0; k < 3; ++k) beyond[k] += std::abs(x) > k + 1;
