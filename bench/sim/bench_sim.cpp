@@ -4,10 +4,15 @@
 // cameras + JPEG, BEV ground truth, recording = the sensor messages' CDR
 // encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
-// (World::raycast_all), in rays per second.
+// (World::raycast_all), in rays per second. A core calibration before and
+// after the runs (a dependent add chain: one add per clock cycle on any
+// out-of-order x86-64 or Arm core) gives the core's effective clock, so a
+// run on a slowed or shared core shows as one, and CPU cycles per
+// simulated second compare across machines and days.
 //   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <ctime>
 #include <cstdio>
 #include <cstdlib>
@@ -32,6 +37,26 @@ double thread_cpu() {
   timespec ts;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Effective core clock in GHz: a chain of 64-bit adds, each waiting for
+// the last (the empty asm keeps the compiler from folding the chain), one
+// per cycle; the fastest of five 0.1 s rounds, in this thread's CPU time.
+double core_ghz() {
+  constexpr long kAdds = 100'000'000;
+  double best = 0;
+  for (int round = 0; round < 5; ++round) {
+    uint64_t a = round;
+    const double c0 = thread_cpu();
+    for (long i = 0; i < kAdds; ++i) {
+      a += static_cast<uint64_t>(i);
+      __asm__ volatile("" : "+r"(a));
+    }
+    const double s = thread_cpu() - c0;
+    if (a == 1) std::printf(" ");  // keeps a live
+    best = std::max(best, kAdds / s / 1e9);
+  }
+  return best;
 }
 
 // One sequence, `repeat` times; the run with the least CPU time is
@@ -157,6 +182,8 @@ int main(int argc, char** argv) {
   }
   nlohmann::json doc = {{"runs", nlohmann::json::array()}};
   if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
+  const double ghz_before = core_ghz();
+  if (!json) std::printf("core calibration (dependent add chain, one add a cycle): %.2f GHz effective\n", ghz_before);
   if (only != "all" && only != "demo" && only != "paper") {
     std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
     return 2;
@@ -170,6 +197,18 @@ int main(int argc, char** argv) {
     if (only != "paper" && wanted(sc)) doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
   for (const char* sc : {"loading", "driving"})
     if (only != "demo" && wanted(sc)) doc["runs"].push_back(run_one("paper", sc, paper_duration, repeat, !json));
+  const double ghz_after = core_ghz();
+  const double ghz = 0.5 * (ghz_before + ghz_after);
+  // CPU cycles per simulated second at the calibrated clock.
+  for (auto& r : doc["runs"]) r["mcycles_per_sim_s"] = 1e3 * ghz * r["cpu_s"].get<double>() / r["sim_s"].get<double>();
+  doc["core_ghz_before"] = ghz_before, doc["core_ghz_after"] = ghz_after;
+  if (!json) {
+    std::printf("core calibration after the runs: %.2f GHz effective; at %.2f GHz, CPU Mcycles per simulated second:", ghz_after, ghz);
+    for (const auto& r : doc["runs"])
+      std::printf(" %s/%s %.0f", r["preset"].get<std::string>().c_str(), r["scenario"].get<std::string>().c_str(),
+                  r["mcycles_per_sim_s"].get<double>());
+    std::printf(" (20x is 50 ms of CPU a simulated second: %.0f Mcycles at this clock)\n", 50 * ghz);
+  }
   doc["rays"] = ray_reference(!json);
   doc["cameras"] = camera_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());
