@@ -283,9 +283,16 @@ static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag sits in the Hit's p
 // Block refinement over the static scene (see sensors.h).
 class Lattice {
  public:
-  static constexpr int kBlock = 4;        // pixels per top-level block side
-  static constexpr double kPlaneTol = 0.01;  // relative depth a corner may sit off another's tangent plane
-  static constexpr double kNormalCos = 0.95;  // corners' normals within ~18 deg of each other
+  static constexpr int kBlock = 8;        // pixels per top-level block side
+  // Corner agreement, for blocks up to 4 pixels a side: the relative depth
+  // a corner may sit off another's tangent plane, and the corners' normals
+  // within ~18 deg of each other.
+  static constexpr double kPlaneTol = 0.01, kNormalCos = 0.95;
+  // The same for the 8-pixel top-level blocks, ten times stricter in depth
+  // and within ~6 deg: only near-planar ground fills at that size, as a
+  // larger block can hold more detail that all four corners miss. A block
+  // that fails costs nothing extra: its 4 x 4 quarters need its casts anyway.
+  static constexpr double kTopPlaneTol = 0.001, kTopNormalCos = 0.995;
   static constexpr double kGrazing = 0.02;    // |cos| of the ray to a tangent plane below which it is not trusted
   enum State : uint8_t { Unknown, Cast, Filled };
 
@@ -353,7 +360,8 @@ class Lattice {
     Vec3 d[4];
     for (int i : {2, 3, 0, 1}) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
     if (u1 - u0 <= 1 && v1 - v0 <= 1) return;  // no pixel inside
-    if (agree(c, d)) return fill(u0, v0, u1, v1, c);
+    const bool top = u1 - u0 > kBlock / 2 || v1 - v0 > kBlock / 2;
+    if (top ? agree(c, d, kTopPlaneTol, kTopNormalCos) : agree(c, d, kPlaneTol, kNormalCos)) return fill(u0, v0, u1, v1, c);
     const int um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
     if (u1 - u0 <= 1) return block(u0, vm, u1, v1), block(u0, v0, u1, vm);
     if (v1 - v0 <= 1) return block(u0, v0, um, v1), block(um, v0, u1, v1);
@@ -362,11 +370,12 @@ class Lattice {
 
   // Whether the block's pixels may be filled from its corners: all four
   // miss, or all four hit one material on one smooth surface (each corner
-  // on every other corner's tangent plane within kPlaneTol of its depth).
+  // on every other corner's tangent plane within plane_tol of its depth,
+  // and every two corners' normals at a cosine of at least normal_cos).
   // Corner j lies on corner i's tangent plane at depth t_i own_i / c_ij
   // (own_i = n_i.d_i, c_ij = n_i.d_j, both below -kGrazing), so the test
   // |t_i own_i / c_ij - t_j| > tol t_j is made without dividing, times |c_ij|.
-  static bool agree(const StaticSample* const c[4], const Vec3 d[4]) {
+  static bool agree(const StaticSample* const c[4], const Vec3 d[4], double plane_tol, double normal_cos) {
     const int hits = c[0]->hit + c[1]->hit + c[2]->hit + c[3]->hit;
     if (hits == 0) return true;
     if (hits < 4) return false;
@@ -378,10 +387,10 @@ class Lattice {
       const double ti_own = c[i]->t * own;
       for (int j = 0; j < 4; ++j) {
         if (j == i) continue;
-        if (dot(c[i]->normal, c[j]->normal) < kNormalCos) return false;
+        if (dot(c[i]->normal, c[j]->normal) < normal_cos) return false;
         const double cj = dot(c[i]->normal, d[j]);
         if (cj > -kGrazing) return false;
-        if (std::abs(ti_own - c[j]->t * cj) > -kPlaneTol * c[j]->t * cj) return false;
+        if (std::abs(ti_own - c[j]->t * cj) > -plane_tol * c[j]->t * cj) return false;
       }
     }
     return true;
@@ -391,9 +400,9 @@ class Lattice {
   // the bilinear blend of the corners' tangent planes taken as inverse
   // depths, 1/t = sum_i w_i n_i.d / (t_i own_i); that is one dot product
   // with the blend m = sum_i w_i n_i / (t_i own_i), and one division, a
-  // pixel (the corners agree to kPlaneTol, so this differs from blending
-  // the depths themselves by less than kPlaneTol^2). Normal: the blend of
-  // the corners' normals.
+  // pixel (the corners agree to kPlaneTol or better, so this differs from
+  // blending the depths themselves by less than kPlaneTol^2). Normal: the
+  // blend of the corners' normals.
   void fill(int u0, int v0, int u1, int v1, const StaticSample* const c[4]) {
     const bool hit = c[0]->hit;
     const Material material = c[0]->material;

@@ -66,10 +66,11 @@ bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
 
 // Renders (height, width, 3) 8-bit RGB into *rgb (camera.cpp). Objects
 // (boxes, spheres, cylinders) are ray cast at every pixel. The static scene
-// (terrain, pile, tunnel) is cast exactly on a lattice of 4 x 4 pixel blocks
-// whose corners are refined to 2 x 2 and then to single pixels wherever the
-// corners disagree (a miss beside a hit, another material, or a corner off
-// the plane of another); inside a block whose corners agree, each pixel's
+// (terrain, pile, tunnel) is cast exactly on a lattice of 8 x 8 pixel blocks
+// whose corners are refined to 4 x 4, 2 x 2 and then single pixels wherever
+// the corners disagree (a miss beside a hit, another material, or a corner
+// off the plane of another; stricter for the 8 x 8 blocks, which only fill
+// on near-planar ground); inside a block whose corners agree, each pixel's
 // static hit is the weighted intersection of its ray with the corners'
 // tangent planes. docs/sim.md gives the error against the exact image.
 // *static_casts (optional) receives the number of pixels cast exactly.

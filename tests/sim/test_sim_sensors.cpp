@@ -55,7 +55,7 @@ TEST(SimCamera, KnownPointLandsOnItsProjectedPixel) {
 // The lattice renderer against the exact per-pixel cast, noise off, on a
 // loading site and in a tunnel at eight headings each: the images may
 // differ only on the few pixels where a block's corners missed a detail
-// (measured: mean 0.08 and 0.02 levels, 0.21 % and 0.02 % of pixels off by
+// (measured: mean 0.09 and 0.02 levels, 0.23 % and 0.02 % of pixels off by
 // more than 8), and the lattice must cast well under half of the pixels.
 TEST(SimCamera, LatticeRenderMatchesTheExactRender) {
   for (Scenario sc : {Scenario::Loading, Scenario::Driving}) {
