@@ -8,10 +8,13 @@
 // after the runs (a dependent add chain: one add per clock cycle on any
 // out-of-order x86-64 or Arm core) gives the core's effective clock, so a
 // run on a slowed or shared core shows as one, and CPU cycles per
-// simulated second compare across machines and days.
+// simulated second compare across machines and days. It sees a slowed
+// clock or a time-sliced core, not a neighbour contending for the core's
+// execution units or caches (that leaves a dependent chain at speed).
 //   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <ctime>
 #include <cstdio>
@@ -19,6 +22,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -41,10 +45,12 @@ double thread_cpu() {
 
 // Effective core clock in GHz: a chain of 64-bit adds, each waiting for
 // the last (the empty asm keeps the compiler from folding the chain), one
-// per cycle; the fastest of five 0.1 s rounds, in this thread's CPU time.
+// per cycle; the median of five 0.1 s rounds in this thread's CPU time
+// (the median, not the fastest: on the shared VM a round can catch a
+// short fast spell that says nothing about the runs).
 double core_ghz() {
   constexpr long kAdds = 100'000'000;
-  double best = 0;
+  std::vector<double> rounds;
   for (int round = 0; round < 5; ++round) {
     uint64_t a = round;
     const double c0 = thread_cpu();
@@ -54,9 +60,10 @@ double core_ghz() {
     }
     const double s = thread_cpu() - c0;
     if (a == 1) std::printf(" ");  // keeps a live
-    best = std::max(best, kAdds / s / 1e9);
+    rounds.push_back(kAdds / s / 1e9);
   }
-  return best;
+  std::sort(rounds.begin(), rounds.end());
+  return rounds[rounds.size() / 2];
 }
 
 // One sequence, `repeat` times; the run with the least CPU time is
@@ -201,13 +208,17 @@ int main(int argc, char** argv) {
   const double ghz = 0.5 * (ghz_before + ghz_after);
   // CPU cycles per simulated second at the calibrated clock.
   for (auto& r : doc["runs"]) r["mcycles_per_sim_s"] = 1e3 * ghz * r["cpu_s"].get<double>() / r["sim_s"].get<double>();
-  doc["core_ghz_before"] = ghz_before, doc["core_ghz_after"] = ghz_after;
+  // More than 10 % apart: the core changed speed during the runs, and the
+  // cycle figures are not to be trusted.
+  const bool steady = std::abs(ghz_after - ghz_before) <= 0.1 * std::max(ghz_before, ghz_after);
+  doc["core_ghz_before"] = ghz_before, doc["core_ghz_after"] = ghz_after, doc["core_clock_steady"] = steady;
   if (!json) {
     std::printf("core calibration after the runs: %.2f GHz effective; at %.2f GHz, CPU Mcycles per simulated second:", ghz_after, ghz);
     for (const auto& r : doc["runs"])
       std::printf(" %s/%s %.0f", r["preset"].get<std::string>().c_str(), r["scenario"].get<std::string>().c_str(),
                   r["mcycles_per_sim_s"].get<double>());
     std::printf(" (20x is 50 ms of CPU a simulated second: %.0f Mcycles at this clock)\n", 50 * ghz);
+    if (!steady) std::printf("  the core's speed changed during the runs (more than 10 %%): the Mcycles figures are unreliable\n");
   }
   doc["rays"] = ray_reference(!json);
   doc["cameras"] = camera_reference(!json);
