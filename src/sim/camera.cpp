@@ -98,7 +98,7 @@ Rgb shade(const World& w, const Hit& h, const Vec3& p, const std::vector<LampPai
     light = 0.30 * (0.6 + 0.4 * h.normal.z) + 0.95 * std::max(0.0, dot(h.normal, w.sun_dir));
   } else {
     light = 0.01;
-    // Two spots at a time (~1.4 % of a tunnel sequence's instructions
+    // Two spots at a time (~1.7 % of a tunnel sequence's instructions
     // against one at a time): each lane computes what a single spot's
     // loop did, term for term, and the lit lanes are added in spot order,
     // so the light is the same to the bit.
