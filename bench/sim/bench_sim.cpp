@@ -4,13 +4,12 @@
 // cameras + JPEG, BEV ground truth, recording = the sensor messages' CDR
 // encode + MCAP/zstd write). Reference measured in the same
 // run: the lidar's culled ray cast against testing every object
-// (World::raycast_all), in rays per second. A core calibration before and
-// after the runs (a dependent add chain: one add per clock cycle on any
-// out-of-order x86-64 or Arm core) gives the core's effective clock, so a
-// run on a slowed or shared core shows as one, and CPU cycles per
-// simulated second compare across machines and days. It sees a slowed
-// clock or a time-sliced core, not a neighbour contending for the core's
-// execution units or caches (that leaves a dependent chain at speed).
+// (World::raycast_all), in rays per second. Before and after the runs it
+// also times a dependent add chain (one add a clock cycle on an idle
+// out-of-order core) as a record of the machine's state. On the shared
+// dev VM that rate swung 2x within seconds and did not track the
+// simulator's speed (docs/benchmarks.md, "Eleventh pass"), so no figure
+// is derived from it.
 //   bench_sim [--duration S] [--paper-duration S] [--preset demo|paper|all] [--scenario loading|driving|all] [--repeat N] [--json]
 #include <algorithm>
 #include <chrono>
@@ -43,12 +42,10 @@ double thread_cpu() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-// Effective core clock in GHz: a chain of 64-bit adds, each waiting for
-// the last (the empty asm keeps the compiler from folding the chain), one
-// per cycle; the median of five 0.1 s rounds in this thread's CPU time
-// (the median, not the fastest: on the shared VM a round can catch a
-// short fast spell that says nothing about the runs).
-double core_ghz() {
+// Dependent 64-bit adds per nanosecond of this thread's CPU time (the
+// empty asm keeps the compiler from folding the chain): the median of
+// five 0.1 s rounds.
+double chain_adds_per_ns() {
   constexpr long kAdds = 100'000'000;
   std::vector<double> rounds;
   for (int round = 0; round < 5; ++round) {
@@ -189,8 +186,7 @@ int main(int argc, char** argv) {
   }
   nlohmann::json doc = {{"runs", nlohmann::json::array()}};
   if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
-  const double ghz_before = core_ghz();
-  if (!json) std::printf("core calibration (dependent add chain, one add a cycle): %.2f GHz effective\n", ghz_before);
+  const double chain_before = chain_adds_per_ns();
   if (only != "all" && only != "demo" && only != "paper") {
     std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
     return 2;
@@ -204,22 +200,9 @@ int main(int argc, char** argv) {
     if (only != "paper" && wanted(sc)) doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
   for (const char* sc : {"loading", "driving"})
     if (only != "demo" && wanted(sc)) doc["runs"].push_back(run_one("paper", sc, paper_duration, repeat, !json));
-  const double ghz_after = core_ghz();
-  const double ghz = 0.5 * (ghz_before + ghz_after);
-  // CPU cycles per simulated second at the calibrated clock.
-  for (auto& r : doc["runs"]) r["mcycles_per_sim_s"] = 1e3 * ghz * r["cpu_s"].get<double>() / r["sim_s"].get<double>();
-  // More than 10 % apart: the core changed speed during the runs, and the
-  // cycle figures are not to be trusted.
-  const bool steady = std::abs(ghz_after - ghz_before) <= 0.1 * std::max(ghz_before, ghz_after);
-  doc["core_ghz_before"] = ghz_before, doc["core_ghz_after"] = ghz_after, doc["core_clock_steady"] = steady;
-  if (!json) {
-    std::printf("core calibration after the runs: %.2f GHz effective; at %.2f GHz, CPU Mcycles per simulated second:", ghz_after, ghz);
-    for (const auto& r : doc["runs"])
-      std::printf(" %s/%s %.0f", r["preset"].get<std::string>().c_str(), r["scenario"].get<std::string>().c_str(),
-                  r["mcycles_per_sim_s"].get<double>());
-    std::printf(" (20x is 50 ms of CPU a simulated second: %.0f Mcycles at this clock)\n", 50 * ghz);
-    if (!steady) std::printf("  the core's speed changed during the runs (more than 10 %%): the Mcycles figures are unreliable\n");
-  }
+  const double chain_after = chain_adds_per_ns();
+  doc["chain_adds_per_ns_before"] = chain_before, doc["chain_adds_per_ns_after"] = chain_after;
+  if (!json) std::printf("dependent add chain (machine state): %.2f adds/ns before the runs, %.2f after\n", chain_before, chain_after);
   doc["rays"] = ray_reference(!json);
   doc["cameras"] = camera_reference(!json);
   if (json) std::printf("%s\n", doc.dump(2).c_str());
