@@ -186,7 +186,6 @@ int main(int argc, char** argv) {
   }
   nlohmann::json doc = {{"runs", nlohmann::json::array()}};
   if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
-  const double chain_before = chain_adds_per_ns();
   if (only != "all" && only != "demo" && only != "paper") {
     std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
     return 2;
@@ -195,6 +194,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_sim: --scenario: expected loading, driving or all, got '%s'\n", only_scenario.c_str());
     return 2;
   }
+  const double chain_before = chain_adds_per_ns();  // after the checks: bad input exits at once
   auto wanted = [&](const char* sc) { return only_scenario == "all" || only_scenario == sc; };
   for (const char* sc : {"loading", "driving"})
     if (only != "paper" && wanted(sc)) doc["runs"].push_back(run_one("demo", sc, duration, repeat, !json));
