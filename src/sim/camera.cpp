@@ -326,6 +326,7 @@ std::vector<ObjectRect> object_rects(const Frame& f) {
 // (Lattice::state_), so a new frame resets 1 byte a pixel, not the sample.
 struct StaticSample : Hit {
   bool hit;
+  int32_t straight;  // underground: the cast's straight-through end (Tunnel::raycast())
 };
 static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag sits in the Hit's padding");
 
@@ -363,22 +364,37 @@ class Lattice {
   void run() {
     const int w = f_.k.width, h = f_.k.height;
     for (int v0 = (h - 2) / kBlock * kBlock; v0 >= 0; v0 -= kBlock)
-      for (int u0 = 0; u0 < w - 1; u0 += kBlock) block(u0, v0, std::min(u0 + kBlock, w - 1), std::min(v0 + kBlock, h - 1));
+      for (int u0 = 0; u0 < w - 1; u0 += kBlock) {
+        const int u1 = std::min(u0 + kBlock, w - 1), v1 = std::min(v0 + kBlock, h - 1);
+        f_.ctx.segment >= 0 ? block<true>(u0, v0, u1, v1, f_.ctx.segment) : block<false>(u0, v0, u1, v1, -1);
+      }
     if (w == 1 || h == 1)
       for (int v = 0; v < h; ++v)
-        for (int u = 0; u < w; ++u) cast(u, v);
+        for (int u = 0; u < w; ++u) f_.ctx.segment >= 0 ? cast<true>(u, v, f_.ctx.segment) : cast<false>(u, v, -1);
   }
 
  private:
   size_t index(int u, int v) const { return static_cast<size_t>(v) * f_.k.width + u; }
 
-  const StaticSample& cast(int u, int v) {
+  // kTunnel: the camera is in the tunnel (f_.ctx.segment >= 0), and
+  // resume is the segment where this pixel's walk may start
+  // (Tunnel::raycast()), from the corners of a block holding it.
+  template <bool kTunnel>
+  const StaticSample& cast(int u, int v, int resume) {
     const size_t i = index(u, v);
     StaticSample& s = s_[i];
     if (state_[i] == Cast) return s;
     state_[i] = Cast;
     ++casts_;
-    s.hit = f_.world.cast_static(f_.ctx, f_.world_from_optical.t, f_.ray(u, v), fans_ ? fan_start(u, v) : 0.0, kRange, &s);
+    const Vec3& o = f_.world_from_optical.t;
+    const double t_min = fans_ ? fan_start(u, v) : 0.0;
+    if (kTunnel) {
+      int straight;
+      s.hit = f_.world.cast_static(f_.ctx, o, f_.ray(u, v), t_min, kRange, &s, resume, &straight);
+      s.straight = straight;
+    } else {
+      s.hit = f_.world.cast_static(f_.ctx, o, f_.ray(u, v), t_min, kRange, &s);
+    }
     return s;
   }
 
@@ -402,19 +418,29 @@ class Lattice {
     return 0;
   }
 
-  // Corners (u0, v0), (u1, v0), (u0, v1), (u1, v1), cast bottom first.
-  void block(int u0, int v0, int u1, int v1) {
+  // Corners (u0, v0), (u1, v0), (u0, v1), (u1, v1), cast bottom first;
+  // resume as for cast(), valid for every pixel of the block. A pixel's ray
+  // is a positive combination of the corners' (each is (x, y, 1) in the
+  // optical frame, x and y within the corners'), so underground the
+  // sub-blocks resume where all four corners stopped going straight.
+  template <bool kTunnel>
+  void block(int u0, int v0, int u1, int v1, int resume) {
     const int us[4] = {u0, u1, u0, u1}, vs[4] = {v0, v0, v1, v1};
     const StaticSample* c[4];
     Vec3 d[4];
-    for (int i : {2, 3, 0, 1}) c[i] = &cast(us[i], vs[i]), d[i] = f_.ray(us[i], vs[i]);
+    for (int i : {2, 3, 0, 1}) c[i] = &cast<kTunnel>(us[i], vs[i], resume), d[i] = f_.ray(us[i], vs[i]);
     if (u1 - u0 <= 1 && v1 - v0 <= 1) return;  // no pixel inside
     const bool top = u1 - u0 > kBlock / 2 || v1 - v0 > kBlock / 2;
     if (top ? agree(c, d, kTopPlaneTol, kTopNormalCos) : agree(c, d, kPlaneTol, kNormalCos)) return fill(u0, v0, u1, v1, c);
     const int um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
-    if (u1 - u0 <= 1) return block(u0, vm, u1, v1), block(u0, v0, u1, vm);
-    if (v1 - v0 <= 1) return block(u0, v0, um, v1), block(um, v0, u1, v1);
-    block(u0, vm, um, v1), block(um, vm, u1, v1), block(u0, v0, um, vm), block(um, v0, u1, vm);
+    const int seg = f_.ctx.segment;
+    const int r = !kTunnel ? resume
+                           : Tunnel::shared_run(seg, Tunnel::shared_run(seg, c[0]->straight, c[1]->straight),
+                                                Tunnel::shared_run(seg, c[2]->straight, c[3]->straight));
+    if (u1 - u0 <= 1) return block<kTunnel>(u0, vm, u1, v1, r), block<kTunnel>(u0, v0, u1, vm, r);
+    if (v1 - v0 <= 1) return block<kTunnel>(u0, v0, um, v1, r), block<kTunnel>(um, v0, u1, v1, r);
+    block<kTunnel>(u0, vm, um, v1, r), block<kTunnel>(um, vm, u1, v1, r), block<kTunnel>(u0, v0, um, vm, r),
+        block<kTunnel>(um, v0, u1, vm, r);
   }
 
   // Whether the block's pixels may be filled from its corners: all four

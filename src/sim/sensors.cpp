@@ -88,21 +88,46 @@ void lidar_sweep(const LidarSpec& spec, const World& world, const std::function<
     const Pose pose = pose_at(tc);
     const double ca = azimuths.cos[c], sa = azimuths.sin[c];
     const bool bounded = fans && world.fan_bounded(pose.t, pose.R.column(2));  // up axis: the lidar's z
-    if (fans) {
-      const int last = spec.channels - 1;
-      world.fan_objects(ctx, pose.t, pose.rotate({ca, sa, 0}), pose.R.column(2),
-                        pose.rotate({ce[0] * ca, ce[0] * sa, se[0]}), pose.rotate({ce[last] * ca, ce[last] * sa, se[last]}),
-                        &column_objects);
-    }
+    const int last = spec.channels - 1;
+    auto beam = [&](int r) { return pose.rotate({ce[r] * ca, ce[r] * sa, se[r]}); };
+    if (fans) world.fan_objects(ctx, pose.t, pose.rotate({ca, sa, 0}), pose.R.column(2), beam(0), beam(last), &column_objects);
     double reach = 0;  // fan-horizontal distance below which no beam above can hit the static scene
+    auto beam_t_max = [&](const Vec3& dw) {
+      return fans && dw.z > 0 ? std::min(spec.max_range, (top - pose.t.z) / dw.z) : spec.max_range;
+    };
+    // In a tunnel (no fan bound there) the lowest and highest beams are cast
+    // first, with fans: each beam between is a positive combination of the
+    // two, so its walk resumes where both stopped going straight
+    // (Tunnel::raycast()). Cast from 0, they are what the loop would cast.
+    const bool tunnel = fans && !bounded && ctx.segment >= 0 && last > 0;
+    Hit edge_hit[2];
+    bool edge_found[2] = {false, false};
+    int resume = ctx.segment;
+    if (tunnel) {
+      int straight[2] = {ctx.segment, ctx.segment};
+      for (int k = 0; k < 2; ++k) {
+        const Vec3 dw = beam(k ? last : 0);
+        const double t_max = beam_t_max(dw);
+        edge_found[k] = 0 < t_max && world.cast_static(ctx, pose.t, dw, 0.0, t_max, &edge_hit[k], ctx.segment, &straight[k]);
+      }
+      resume = Tunnel::shared_run(ctx.segment, straight[0], straight[1]);
+    }
     for (int r = 0; r < spec.channels; ++r) {
       const Vec3 ds{ce[r] * ca, ce[r] * sa, se[r]};
       const Vec3 dw = pose.rotate(ds);
       Hit hit;
       const double t_min = bounded ? std::max(0.0, reach - kSlack) * inv_ce[r] : 0.0;
-      const double t_max = fans && dw.z > 0 ? std::min(spec.max_range, (top - pose.t.z) / dw.z) : spec.max_range;
+      const double t_max = beam_t_max(dw);
       const bool cast = t_min < t_max;
-      const bool hit_static = cast && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit);
+      bool hit_static;
+      if (!tunnel) {
+        hit_static = cast && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit);
+      } else if (r == 0 || r == last) {
+        hit = edge_hit[r ? 1 : 0], hit_static = edge_found[r ? 1 : 0];
+      } else {
+        int straight;
+        hit_static = cast && world.cast_static(ctx, pose.t, dw, t_min, t_max, &hit, resume, &straight);
+      }
       // A beam not cast leaves the bound as it is: the beams below set it
       // for every beam above them.
       if (bounded && cast)

@@ -130,14 +130,22 @@ bool Tunnel::inside(double x, double y, int hint, double margin) const {
 }
 
 bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const {
-  return walk(o, d, segment, t_max, true, hit);
+  int straight;
+  return walk(o, d, segment, segment, t_max, true, hit, &straight);
+}
+
+bool Tunnel::raycast(const Vec3& o, const Vec3& d, int segment, int resume, double t_max, Hit* hit,
+                     int* straight) const {
+  return walk(o, d, segment, resume, t_max, true, hit, straight);
 }
 
 bool Tunnel::raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const {
-  return walk(o, d, segment, t_max, false, hit);
+  int straight;
+  return walk(o, d, segment, segment, t_max, false, hit, &straight);
 }
 
-bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool pass_through, Hit* hit) const {
+bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, int resume, double t_max, bool pass_through, Hit* hit,
+                  int* straight) const {
   int i = segment;
   double t_cur = 0;
   const int n = static_cast<int>(segments_.size());
@@ -149,13 +157,32 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
     ++cache.stamp;
     if (cache.terms.size() != segments_.size()) cache.terms.assign(segments_.size(), {});
   }
-  for (int guard = 0; i >= 0 && i < n && guard < 4 * n; ++guard) {
-    const TunnelSegment& g = segments_[i];
-    OriginTerms& ot = cache.terms[i];
+  auto terms = [&](int k) -> const OriginTerms& {
+    const TunnelSegment& g = segments_[k];
+    OriginTerms& ot = cache.terms[k];
     if (ot.stamp != cache.stamp) {
       const double px = o.x - g.ax, py = o.y - g.ay;
       ot = {cache.stamp, -px * g.ey + py * g.ex, o.x * g.mbx + o.y * g.mby, o.x * g.max_ + o.y * g.may};
     }
+    return ot;
+  };
+  // Resumed: enter segment `resume` where the ray crosses the mitre it
+  // shares with the segment before it along the ray's way, by the same
+  // expression the straight pass through that segment evaluates.
+  if (resume != segment && resume >= -1 && resume <= n) {
+    const int before = resume > segment ? resume - 1 : resume + 1;
+    const TunnelSegment& g = segments_[before];
+    const OriginTerms& ot = terms(before);
+    const double t_exit = resume > segment ? (g.mitre_b - ot.om_end) / (d.x * g.mbx + d.y * g.mby)
+                                           : (g.mitre_a - ot.om_start) / (d.x * g.max_ + d.y * g.may);
+    if (t_exit > t_max) return *straight = before, false;
+    t_cur = std::max(0.0, t_exit);
+    i = resume;
+  }
+  *straight = i;
+  for (int guard = 0; i >= 0 && i < n && guard < 4 * n; ++guard) {
+    const TunnelSegment& g = segments_[i];
+    const OriginTerms& ot = terms(i);
     const double u0 = ot.u0, du = -d.x * g.ey + d.y * g.ex;
     // Along the segment (s0 + ds t): only a step face and a branch opening need it.
     auto along = [&] {
@@ -192,6 +219,7 @@ bool Tunnel::walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool 
           if (t_exit > t_max) return false;
           t_cur = std::max(t_cur, t_exit);
           i += next;
+          if (*straight == i - next) *straight = i;
           continue;
         }
       }

@@ -312,6 +312,15 @@ bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, dou
   return raycast_static(o, d, t_min, t_max, ctx.segment, hit);
 }
 
+bool World::cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit,
+                        int resume, int* straight) const {
+  *straight = ctx.segment;
+  // The tunnel alone (it has no terrain or pile), as raycast_static() casts it.
+  if (underground && ctx.segment >= 0 && terrain.empty() && pile.empty())
+    return tunnel.raycast(o, d, ctx.segment, resume, t_max, hit, straight);
+  return raycast_static(o, d, t_min, t_max, ctx.segment, hit);
+}
+
 double World::fan_slope(const Vec3& o) const {
   if (underground || terrain.empty() || !(o.x > terrain.x0() && o.x < terrain.x1() && o.y > terrain.y0() && o.y < terrain.y1()))
     return std::numeric_limits<double>::infinity();

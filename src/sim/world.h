@@ -106,13 +106,34 @@ class Tunnel {
   bool inside(double x, double y, int hint, double margin = 0) const;
 
   bool raycast(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
+  // Rays from one origin that all went straight through segments `segment`
+  // up to (not including) some segment r: straight through a segment means
+  // inside its corridor where the ray entered and where it left through a
+  // mitre. Those are convex conditions on the direction (the cross-section
+  // is convex), so every ray whose direction is a positive combination of
+  // theirs goes straight through the same segments, and its walk may start
+  // at r (`resume`), entering where it crosses r's first mitre. *straight
+  // receives the first segment this ray did not go straight through (n or
+  // -1 when it left the tunnel through a portal); a ray cast from scratch
+  // passes resume = segment. Cameras and lidar fans cast the rays that
+  // bound a block of pixels or a column's beams first (docs/sim.md).
+  bool raycast(const Vec3& o, const Vec3& d, int segment, int resume, double t_max, Hit* hit, int* straight) const;
+  // The segment where rays with straight-through ends a and b (each from
+  // raycast() above, cast from `segment`) may both resume: the nearer end
+  // when both went the same way along the tunnel, else `segment`.
+  static int shared_run(int segment, int a, int b) {
+    if (a >= segment && b >= segment) return a < b ? a : b;
+    if (a <= segment && b <= segment) return a > b ? a : b;
+    return segment;
+  }
   // The same walk solving walls, floor and arch in every segment crossed
   // (raycast() skips them where the ray passes straight through): the
   // reference the tests hold that shortcut to.
   bool raycast_reference(const Vec3& o, const Vec3& d, int segment, double t_max, Hit* hit) const;
 
  private:
-  bool walk(const Vec3& o, const Vec3& d, int segment, double t_max, bool pass_through, Hit* hit) const;
+  bool walk(const Vec3& o, const Vec3& d, int segment, int resume, double t_max, bool pass_through, Hit* hit,
+            int* straight) const;
   bool raycast_branch(const TunnelBranch& b, const Vec3& o, const Vec3& d, double t_in, double t_max, Hit* hit) const;
   std::vector<TunnelSegment> segments_;
   std::vector<TunnelBranch> branches_;
@@ -195,6 +216,11 @@ struct World {
   // where a lower ray of a fan bounds where this one can first hit; the
   // tunnel, where fan_slope() is infinite, is always cast from 0.
   bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit) const;
+  // The same, with the tunnel walk resumed at segment `resume` and the
+  // ray's straight-through end written to *straight (Tunnel::raycast());
+  // resume = ctx.segment casts from scratch. Above ground both mean nothing.
+  bool cast_static(const RayContext& ctx, const Vec3& o, const Vec3& d, double t_min, double t_max, Hit* hit,
+                   int resume, int* straight) const;
   // Fans of rays: rays from one origin in one plane through it and an
   // "up" axis, tilted by alpha from the vertical. Over terrain and pile a
   // fan's lower ray meets the static scene no farther along the fan's

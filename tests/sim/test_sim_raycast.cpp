@@ -217,6 +217,97 @@ TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
   EXPECT_GT(hits, rays * 9 / 10);
 }
 
+// Rays from one origin whose directions are positive combinations of a few
+// bounding rays' go straight through every segment those all went straight
+// through, so a walk resumed where the bounding rays stopped going straight
+// (Tunnel::shared_run()) hits what the walk that solves every segment hits.
+TEST(SimRaycast, TunnelWalkResumesWhereBoundingRaysWentStraight) {
+  int rays = 0, resumed = 0;
+  long skipped = 0;
+  for (uint64_t seed : {3, 4, 5}) {
+    Rng rng(seed);
+    const Scene scene = make_tunnel_scene(rng, 60);
+    const Tunnel& tunnel = scene.world.tunnel;
+    Rng ray_rng(seed + 20);
+    for (int k = 0; k < 3000; ++k) {
+      double x, y, tx, ty;
+      tunnel.at_arclength(ray_rng.uniform(2, tunnel.length() - 2), &x, &y, &tx, &ty);
+      const int guess = tunnel.locate(x, y, 0);
+      if (guess < 0) continue;
+      const double u = ray_rng.uniform(-2.3, 2.3);
+      const Vec3 o{x - ty * u, y + tx * u, ray_rng.uniform(0.3, 4.0)};
+      const int at = tunnel.locate(o.x, o.y, guess);
+      if (at < 0) continue;
+      // Four bounding rays around a random axis, up to ~17 deg from it.
+      const double az = ray_rng.uniform(-M_PI, M_PI), el = ray_rng.uniform(-0.4, 0.4), spread = ray_rng.uniform(0.002, 0.3);
+      Vec3 bound[4];
+      int run = at;
+      for (int c = 0; c < 4; ++c) {
+        const double a = az + ray_rng.uniform(-spread, spread), e = el + ray_rng.uniform(-spread, spread);
+        bound[c] = {std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)};
+        Hit h;
+        int straight;
+        tunnel.raycast(o, bound[c], at, at, 150, &h, &straight);
+        run = c == 0 ? straight : Tunnel::shared_run(at, run, straight);
+      }
+      resumed += run != at;
+      skipped += std::abs(run - at);
+      for (int j = 0; j < 4; ++j) {
+        double w[4], sum = 0;
+        for (double& v : w) sum += v = ray_rng.uniform(0, 1);
+        Vec3 d{0, 0, 0};
+        for (int c = 0; c < 4; ++c) d = d + (w[c] / sum) * bound[c];
+        d = normalized(d);
+        Hit a, b;
+        int straight;
+        const bool ha = tunnel.raycast(o, d, at, run, 150, &a, &straight), hb = tunnel.raycast_reference(o, d, at, 150, &b);
+        ++rays;
+        ASSERT_EQ(ha, hb) << "seed " << seed << " ray " << k << " resumed at " << run << " from " << at;
+        if (!ha) continue;
+        ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << "seed " << seed << " ray " << k;
+        ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << "seed " << seed << " ray " << k;
+        ASSERT_EQ(a.material, b.material);
+      }
+    }
+  }
+  EXPECT_GT(rays, 30000);
+  EXPECT_GT(resumed, rays / 4 / 2);  // most fans share a run, which the resumed walks skip
+  EXPECT_GT(skipped, 2 * resumed);
+}
+
+// In a tunnel a column's middle beams resume their walks where its lowest
+// and highest went straight (with fans): the same points as casting every
+// beam from scratch.
+TEST(SimRaycast, TunnelLidarFansEqualCastingEveryBeam) {
+  Rng rng(7);
+  const Scene scene = make_tunnel_scene(rng, 60);
+  const World& w = scene.world;
+  size_t points = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    double x, y, tx, ty;
+    w.tunnel.at_arclength(rng.uniform(5, w.tunnel.length() - 5), &x, &y, &tx, &ty);
+    const double u = rng.uniform(-1.5, 1.5);
+    const Vec3 o{x - ty * u, y + tx * u, rng.uniform(1.5, 3.8)};
+    const double yaw = std::atan2(ty, tx) + rng.uniform(-0.4, 0.4), pitch = rng.uniform(-0.1, 0.1);
+    const Vec3 v{2 * tx, 2 * ty, 0};
+    auto pose_at = [&](double dt) { return Pose{rot_ypr(yaw + 0.3 * dt, pitch, 0.0), o + dt * v}; };
+    std::vector<LidarPoint> fans, every;
+    Rng r1(trial), r2(trial);
+    const int hint = w.tunnel.locate(o.x, o.y, 0);
+    lidar_sweep(LidarSpec{}, w, pose_at, hint, r1, &fans, true);
+    lidar_sweep(LidarSpec{}, w, pose_at, hint, r2, &every, false);
+    ASSERT_EQ(fans.size(), every.size()) << trial;
+    for (size_t i = 0; i < fans.size(); ++i) {
+      ASSERT_EQ(fans[i].ring, every[i].ring) << trial << " " << i;
+      ASSERT_EQ(fans[i].x, every[i].x) << trial << " " << i;
+      ASSERT_EQ(fans[i].y, every[i].y) << trial << " " << i;
+      ASSERT_EQ(fans[i].z, every[i].z) << trial << " " << i;
+    }
+    points += fans.size();
+  }
+  EXPECT_GT(points, 50000u);
+}
+
 // The static cast (pile first, then the terrain up to the pile's hit) is
 // the nearer of the two surfaces' own full casts, the pile on a tie.
 // Over its footprint the pile is the whole static surface (the terrain is
