@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "sim/rng.h"
 #include "sim/scene.h"
@@ -184,35 +185,46 @@ TEST(SimRaycast, TunnelWalkTermsFollowTheGeometry) {
 // The tunnel walk that skips segments a ray passes straight through
 // against solving every segment, on generated tunnels (curves, width
 // steps at the joints, side galleries): the same hits, the same surfaces.
-TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
-  int hits = 0, rays = 0;
+// Calls ray(tunnel, rng, o, segment, where) for `count` random origins in
+// each of three tunnels: o is inside the tunnel (off the centreline, 0.3-4 m
+// up) in `segment`; rng is the tunnel's ray stream (seed + stream) for the
+// ray to draw its directions from; `where` names the ray for a failure.
+template <class F>
+void for_tunnel_origins(uint64_t stream, int count, F&& ray) {
   for (uint64_t seed : {3, 4, 5}) {
     Rng rng(seed);
     const Scene scene = make_tunnel_scene(rng, 60);
     const Tunnel& tunnel = scene.world.tunnel;
-    Rng ray_rng(seed + 10);
-    for (int k = 0; k < 20000; ++k) {
+    Rng ray_rng(seed + stream);
+    for (int k = 0; k < count && !::testing::Test::HasFatalFailure(); ++k) {
       double x, y, tx, ty;
       tunnel.at_arclength(ray_rng.uniform(2, tunnel.length() - 2), &x, &y, &tx, &ty);
-      const int seg = tunnel.locate(x, y, 0);
-      if (seg < 0) continue;
+      const int near = tunnel.locate(x, y, 0);
+      if (near < 0) continue;
       const double u = ray_rng.uniform(-2.3, 2.3);
       const Vec3 o{x - ty * u, y + tx * u, ray_rng.uniform(0.3, 4.0)};
-      const double az = ray_rng.uniform(-M_PI, M_PI), el = ray_rng.uniform(-0.6, 0.6);
-      const Vec3 d{std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
-      const int at = tunnel.locate(o.x, o.y, seg);
+      const int at = tunnel.locate(o.x, o.y, near);
       if (at < 0) continue;
-      Hit a, b;
-      const bool ha = tunnel.raycast(o, d, at, 150, &a), hb = tunnel.raycast_reference(o, d, at, 150, &b);
-      ++rays;
-      ASSERT_EQ(ha, hb) << "seed " << seed << " ray " << k;
-      if (!ha) continue;
-      ++hits;
-      ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << "seed " << seed << " ray " << k;
-      ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << "seed " << seed << " ray " << k;
-      ASSERT_EQ(a.material, b.material);
+      ray(tunnel, ray_rng, o, at, "seed " + std::to_string(seed) + " ray " + std::to_string(k));
     }
   }
+}
+
+TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
+  int hits = 0, rays = 0;
+  for_tunnel_origins(10, 20000, [&](const Tunnel& tunnel, Rng& rng, const Vec3& o, int at, const std::string& where) {
+    const double az = rng.uniform(-M_PI, M_PI), el = rng.uniform(-0.6, 0.6);
+    const Vec3 d{std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+    Hit a, b;
+    const bool ha = tunnel.raycast(o, d, at, 150, &a), hb = tunnel.raycast_reference(o, d, at, 150, &b);
+    ++rays;
+    ASSERT_EQ(ha, hb) << where;
+    if (!ha) return;
+    ++hits;
+    ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << where;
+    ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << where;
+    ASSERT_EQ(a.material, b.material) << where;
+  });
   EXPECT_GT(rays, 50000);
   EXPECT_GT(hits, rays * 9 / 10);
 }
@@ -224,52 +236,38 @@ TEST(SimRaycast, TunnelWalkEqualsSolvingEverySegment) {
 TEST(SimRaycast, TunnelWalkResumesWhereBoundingRaysWentStraight) {
   int rays = 0, resumed = 0;
   long skipped = 0;
-  for (uint64_t seed : {3, 4, 5}) {
-    Rng rng(seed);
-    const Scene scene = make_tunnel_scene(rng, 60);
-    const Tunnel& tunnel = scene.world.tunnel;
-    Rng ray_rng(seed + 20);
-    for (int k = 0; k < 3000; ++k) {
-      double x, y, tx, ty;
-      tunnel.at_arclength(ray_rng.uniform(2, tunnel.length() - 2), &x, &y, &tx, &ty);
-      const int guess = tunnel.locate(x, y, 0);
-      if (guess < 0) continue;
-      const double u = ray_rng.uniform(-2.3, 2.3);
-      const Vec3 o{x - ty * u, y + tx * u, ray_rng.uniform(0.3, 4.0)};
-      const int at = tunnel.locate(o.x, o.y, guess);
-      if (at < 0) continue;
-      // Four bounding rays around a random axis, up to ~17 deg from it.
-      const double az = ray_rng.uniform(-M_PI, M_PI), el = ray_rng.uniform(-0.4, 0.4), spread = ray_rng.uniform(0.002, 0.3);
-      Vec3 bound[4];
-      int run = at;
-      for (int c = 0; c < 4; ++c) {
-        const double a = az + ray_rng.uniform(-spread, spread), e = el + ray_rng.uniform(-spread, spread);
-        bound[c] = {std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)};
-        Hit h;
-        int straight;
-        tunnel.raycast(o, bound[c], at, at, 150, &h, &straight);
-        run = c == 0 ? straight : Tunnel::shared_run(at, run, straight);
-      }
-      resumed += run != at;
-      skipped += std::abs(run - at);
-      for (int j = 0; j < 4; ++j) {
-        double w[4], sum = 0;
-        for (double& v : w) sum += v = ray_rng.uniform(0, 1);
-        Vec3 d{0, 0, 0};
-        for (int c = 0; c < 4; ++c) d = d + (w[c] / sum) * bound[c];
-        d = normalized(d);
-        Hit a, b;
-        int straight;
-        const bool ha = tunnel.raycast(o, d, at, run, 150, &a, &straight), hb = tunnel.raycast_reference(o, d, at, 150, &b);
-        ++rays;
-        ASSERT_EQ(ha, hb) << "seed " << seed << " ray " << k << " resumed at " << run << " from " << at;
-        if (!ha) continue;
-        ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << "seed " << seed << " ray " << k;
-        ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << "seed " << seed << " ray " << k;
-        ASSERT_EQ(a.material, b.material);
-      }
+  for_tunnel_origins(20, 3000, [&](const Tunnel& tunnel, Rng& rng, const Vec3& o, int at, const std::string& where) {
+    // Four bounding rays around a random axis, up to ~17 deg from it.
+    const double az = rng.uniform(-M_PI, M_PI), el = rng.uniform(-0.4, 0.4), spread = rng.uniform(0.002, 0.3);
+    Vec3 bound[4];
+    int run = at;
+    for (int c = 0; c < 4; ++c) {
+      const double a = az + rng.uniform(-spread, spread), e = el + rng.uniform(-spread, spread);
+      bound[c] = {std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)};
+      Hit h;
+      int straight;
+      tunnel.raycast(o, bound[c], at, at, 150, &h, &straight);
+      run = c == 0 ? straight : Tunnel::shared_run(at, run, straight);
     }
-  }
+    resumed += run != at;
+    skipped += std::abs(run - at);
+    for (int j = 0; j < 4; ++j) {
+      double w[4], sum = 0;
+      for (double& v : w) sum += v = rng.uniform(0, 1);
+      Vec3 d{0, 0, 0};
+      for (int c = 0; c < 4; ++c) d = d + (w[c] / sum) * bound[c];
+      d = normalized(d);
+      Hit a, b;
+      int straight;
+      const bool ha = tunnel.raycast(o, d, at, run, 150, &a, &straight), hb = tunnel.raycast_reference(o, d, at, 150, &b);
+      ++rays;
+      ASSERT_EQ(ha, hb) << where << ", resumed at " << run << " from " << at;
+      if (!ha) continue;
+      ASSERT_NEAR(a.t, b.t, 1e-9 * std::max(1.0, b.t)) << where;
+      ASSERT_NEAR(dot(a.normal, b.normal), 1.0, 1e-9) << where;
+      ASSERT_EQ(a.material, b.material) << where;
+    }
+  });
   EXPECT_GT(rays, 30000);
   EXPECT_GT(resumed, rays / 4 / 2);  // most fans share a run, which the resumed walks skip
   EXPECT_GT(skipped, 2 * resumed);
