@@ -485,24 +485,37 @@ class Lattice {
     if (hit)
       for (int i = 0; i < 4; ++i) m[i] = (1.0 / (c[i]->t * dot(c[i]->normal, f_.ray(i & 1 ? u1 : u0, i & 2 ? v1 : v0)))) * c[i]->normal;
     const double su = 1.0 / std::max(1, u1 - u0), sv = 1.0 / std::max(1, v1 - v0);
+    // The loops read the buffers through locals: a store through the
+    // state's uint8_t* may alias anything, so member pointers and the
+    // width would be reloaded for every pixel.
+    uint8_t* const state = state_.data();
+    StaticSample* const samples = s_.data();
+    const Vec3* const rays = f_.dirs;
+    const size_t width = f_.k.width;
     for (int v = v0; v <= v1; ++v) {
+      const size_t row = v * width;
+      if (!hit) {
+        for (size_t i = row + u0; i <= row + u1; ++i) {
+          if (state[i] != Unknown) continue;
+          state[i] = Filled;
+          StaticSample& s = samples[i];
+          s.hit = false, s.t = 0, s.normal = {}, s.material = Material::None;
+        }
+        continue;
+      }
       const double b = (v - v0) * sv;
       // Left and right edges of this row, blended along v.
       const Vec3 ml = (1 - b) * m[0] + b * m[2], mr = (1 - b) * m[1] + b * m[3];
       const Vec3 nl = (1 - b) * c[0]->normal + b * c[2]->normal, nr = (1 - b) * c[1]->normal + b * c[3]->normal;
       for (int u = u0; u <= u1; ++u) {
-        const size_t i = index(u, v);
-        if (state_[i] != Unknown) continue;
-        state_[i] = Filled;
-        StaticSample& s = s_[i];
-        s.hit = hit;
-        if (!hit) {
-          s.t = 0, s.normal = {}, s.material = Material::None;
-          continue;
-        }
+        const size_t i = row + u;
+        if (state[i] != Unknown) continue;
+        state[i] = Filled;
+        StaticSample& s = samples[i];
+        s.hit = true;
         const double a = (u - u0) * su;
         const Vec3 mp = (1 - a) * ml + a * mr;
-        s.t = 1.0 / dot(mp, f_.ray(u, v));
+        s.t = 1.0 / dot(mp, rays[i]);
         s.normal = normalized((1 - a) * nl + a * nr);
         s.material = material;
       }
@@ -583,15 +596,18 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
   thread_local std::vector<double> draws;
   draws.resize(n);
   rng.bounded_normals(draws.data(), n);
-  for (int v = 0; v < f.k.height; ++v) {
-    for (int u = 0; u < f.k.width; ++u) {
-      const size_t i = static_cast<size_t>(v) * f.k.width + u;
-      const StaticSample& s = samples[i];
-      const Vec3 d = f.ray(u, v);
-      const bool object = object_found[i];
-      const Hit& hit = object ? object_hits[i] : static_cast<const Hit&>(s);
-      f.expose(f.radiance(object || s.hit, hit, d), draws[i], rgb->data() + i * 3);
-    }
+  // In pixel order, through locals (the stores through uint8_t* may alias
+  // the vectors' members).
+  const StaticSample* const static_hits = samples.data();
+  const Hit* const hits = object_hits.data();
+  const uint8_t* const found = object_found.data();
+  const double* const z = draws.data();
+  uint8_t* const out = rgb->data();
+  for (size_t i = 0; i < n; ++i) {
+    const StaticSample& s = static_hits[i];
+    const bool object = found[i];
+    const Hit& hit = object ? hits[i] : static_cast<const Hit&>(s);
+    f.expose(f.radiance(object || s.hit, hit, f.dirs[i]), z[i], out + i * 3);
   }
 }
 
