@@ -408,10 +408,12 @@ void SequenceRun::record_lidar(int which, int64_t start_ms) {
       {{"x"}, {"y"}, {"z"}, {"intensity"}, {"t"}, {"ring", io::msg::PointField::UINT16}},
       static_cast<uint32_t>(points_.size()));
   cloud.header = header(ns(start_ms), which ? "lidar_rear" : "lidar_front");
-  for (size_t i = 0; i < points_.size(); ++i) {
-    uint8_t* dst = cloud.data.data() + i * cloud.point_step;
-    std::memcpy(dst, &points_[i].x, 5 * sizeof(float));
-    std::memcpy(dst + 20, &points_[i].ring, sizeof(uint16_t));
+  // Through locals: a byte copy may alias the vectors' members.
+  uint8_t* dst = cloud.data.data();
+  const size_t step = cloud.point_step;
+  for (const LidarPoint* p = points_.data(), *end = p + points_.size(); p != end; ++p, dst += step) {
+    std::memcpy(dst, &p->x, 5 * sizeof(float));
+    std::memcpy(dst + 20, &p->ring, sizeof(uint16_t));
   }
   const uint64_t end = ns(start_ms) + static_cast<uint64_t>(1e9 / spec.rate_hz);
   emit(which ? kLidarRear : kLidarFront, clocks_[which ? kLidarRear : kLidarFront], ns(start_ms), end, cloud);
