@@ -321,14 +321,15 @@ std::vector<ObjectRect> object_rects(const Frame& f) {
 
 // The static-scene hit of one pixel, cast or filled in: a Hit (read in
 // place by the shading, and written in place by the cast; t, normal and
-// material mean nothing where hit is false) with the flag in its tail
-// padding. Whether it is known yet lives in a separate byte per pixel
+// material mean nothing where hit is false) with the flag and, for a cast
+// pixel underground, its straight-through end in the Hit's tail padding.
+// Whether it is known yet lives in a separate byte per pixel
 // (Lattice::state_), so a new frame resets 1 byte a pixel, not the sample.
 struct StaticSample : Hit {
   bool hit;
-  int32_t straight;  // underground: the cast's straight-through end (Tunnel::raycast())
+  int32_t straight;  // underground, cast pixels: Tunnel::raycast()'s *straight
 };
-static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag sits in the Hit's padding");
+static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag and the segment sit in the Hit's padding");
 
 // Block refinement over the static scene (see sensors.h).
 class Lattice {
