@@ -19,6 +19,7 @@ option(SENSVLA_WERROR "Treat warnings in project code as errors" ON)
 option(SENSVLA_BUILD_TESTS "Build tests" ON)
 option(SENSVLA_BUILD_BENCH "Build benchmarks" ON)
 option(SENSVLA_BUILD_FUZZ "Build libFuzzer targets with clang (sub-build)" ON)
+option(SENSVLA_SIM_PGO "Build the simulator library with a profile from a short training run (GCC)" ON)
 # The GPU machine carries LibTorch but none of the Debian I/O libraries; the
 # tokenizer (text) comes along for the Policy API, its pcre2/utf8proc unpacked
 # by scripts/device/fetch-deps.sh;
