@@ -185,7 +185,10 @@ int main(int argc, char** argv) {
     }
   }
   nlohmann::json doc = {{"runs", nlohmann::json::array()}};
-  if (!json) std::printf("one core (single thread), seed 1; target: demo >= 20x real time\n");
+  if (!json)
+    std::printf("one core (single thread), seed 1; target: demo >= 20x real time; simulator library %s\n",
+                sensvla::sim::profile_guided_build() ? "profile-guided (SENSVLA_SIM_PGO)" : "without a profile");
+  doc["sim_profile_guided"] = sensvla::sim::profile_guided_build();
   if (only != "all" && only != "demo" && only != "paper") {
     std::fprintf(stderr, "bench_sim: --preset: expected demo, paper or all, got '%s'\n", only.c_str());
     return 2;

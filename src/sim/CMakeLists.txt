@@ -57,5 +57,6 @@ if(NOT SENSVLA_MODEL_ONLY)
     # library then compiles as it would without one.
     target_compile_options(sensvla_sim PRIVATE -fprofile-use -fprofile-partial-training
                            -Wno-error=missing-profile -Wno-error=coverage-mismatch)
+    target_compile_definitions(sensvla_sim PRIVATE SENSVLA_SIM_PROFILE_GUIDED)
   endif()
 endif()

@@ -554,6 +554,14 @@ void SequenceRun::record_state(int topic, int64_t ms) {
   }
 }
 
+bool profile_guided_build() {
+#ifdef SENSVLA_SIM_PROFILE_GUIDED
+  return true;
+#else
+  return false;
+#endif
+}
+
 SequenceResult simulate_sequence(const SimOptions& options, int index, const std::string& path) {
   validate(options);
   SequenceRun run(options, index, path);

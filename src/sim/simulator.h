@@ -60,6 +60,10 @@ std::string sequence_file_name(int index, Scenario scenario);
 // Throws BadInput on invalid options (unknown scenario, bad duration).
 void validate(const SimOptions& options);
 
+// Whether this library was compiled with a training profile
+// (SENSVLA_SIM_PGO, docs/sim.md "Profile-guided build"); benchmarks print it.
+bool profile_guided_build();
+
 SequenceResult simulate_sequence(const SimOptions& options, int index, const std::string& path);
 
 // Simulates sequences [0, count) into out_dir with `jobs` threads; progress

@@ -8,6 +8,8 @@ sensvla_library(sensvla_sim_instrumented SOURCES ${SENSVLA_SIM_SOURCES}
 # Counted without atomics: the training run is one thread.
 target_compile_options(sensvla_sim_instrumented PRIVATE ${SENSVLA_SIM_OPTIONS} -fprofile-generate
                        -fprofile-update=single)
+# The same macros as the library it trains (the profile must match its code).
+target_compile_definitions(sensvla_sim_instrumented PRIVATE SENSVLA_SIM_PROFILE_GUIDED)
 add_executable(sensvla_sim_pgo_train train.cpp)
 target_link_libraries(sensvla_sim_pgo_train PRIVATE sensvla_sim_instrumented)
 target_link_options(sensvla_sim_pgo_train PRIVATE -fprofile-generate)
