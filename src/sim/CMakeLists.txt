@@ -26,9 +26,10 @@ if(NOT SENSVLA_MODEL_ONLY)
   # Profile-guided optimisation (docs/sim.md, "Profile-guided build"): an
   # instrumented twin of the library runs a short training sequence and GCC
   # compiles this one with its counts. Same recordings, bit for bit. Off
-  # for sanitizer and Debug builds and for compilers other than GCC.
-  if(SENSVLA_SIM_PGO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT SENSVLA_ASAN
-     AND NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
+  # for sanitizer and Debug builds and for compilers other than GCC 11 or
+  # later (whose -dumpdir / -dumpbase this relies on).
+  if(SENSVLA_SIM_PGO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 11
+     AND NOT SENSVLA_ASAN AND NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
     # Both builds of a source name their auxiliary files after one path
     # (-dumpdir, -dumpbase): the twin writes pgo_profiles/<name>.gcda there
     # and this build reads it, and GCC's ids for file-local functions
