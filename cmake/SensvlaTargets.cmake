@@ -23,6 +23,16 @@ function(sensvla_library name)
   sensvla_warnings(${name})
 endfunction()
 
+# sensvla_torch_free(a.cpp ...)
+# Sources of a TORCH target that include no torch header, directly or through
+# project headers: they compile without the torch PCH, whose ~700 MB image
+# costs each translation unit ~10 s to load on the dev VM. Call it in the
+# directory that defines the target. `python3 scripts/pch_audit.py build`
+# lists the sources to add or remove.
+function(sensvla_torch_free)
+  set_source_files_properties(${ARGN} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endfunction()
+
 # sensvla_test(name [TORCH] SOURCES ... DEPS ... [LABELS unit ...])
 # A GoogleTest executable; every TEST becomes one ctest entry with the labels.
 function(sensvla_test name)

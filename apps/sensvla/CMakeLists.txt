@@ -14,4 +14,5 @@ target_link_libraries(sensvla PRIVATE CLI11::CLI11)
 target_precompile_headers(sensvla REUSE_FROM sensvla_pch)
 sensvla_warnings(sensvla)
 # Commands that never include torch compile without the torch PCH (seconds, not ~10 s).
-set_source_files_properties(cmd_bench.cpp cmd_compare.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+sensvla_torch_free(cmd_bench.cpp cmd_bench_policy.cpp cmd_compare.cpp cmd_demo.cpp cmd_eval.cpp cmd_index.cpp
+                   cmd_inspect.cpp cmd_pretrain_bev.cpp cmd_simulate.cpp cmd_tokenize.cpp cmd_train.cpp cmd_viz.cpp)

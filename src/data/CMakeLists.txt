@@ -19,4 +19,6 @@ if(NOT SENSVLA_MODEL_ONLY)
       sync.cpp
       transforms.cpp
     DEPS sensvla_core sensvla_io Threads::Threads)
+  sensvla_torch_free(assembler.cpp bev_labels.cpp bev_samples.cpp dataset.cpp index_cache.cpp recording.cpp
+                     sample.cpp split.cpp stats.cpp sync.cpp transforms.cpp)
 endif()

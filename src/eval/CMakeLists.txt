@@ -9,5 +9,6 @@ if(NOT SENSVLA_MODEL_ONLY)
   if(SENSVLA_EVAL_RUN_SOURCES)
     sensvla_library(sensvla_eval_run TORCH SOURCES ${SENSVLA_EVAL_RUN_SOURCES}
                     DEPS sensvla_eval sensvla_train sensvla_policy sensvla_data sensvla_viz sensvla_lidar sensvla_lidar_pretrain sensvla_sim)
+    sensvla_torch_free(observation.cpp qualitative.cpp)
   endif()
 endif()

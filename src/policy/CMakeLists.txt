@@ -12,3 +12,4 @@ sensvla_library(sensvla_policy TORCH
     policy.cpp
     benchmark.cpp
   DEPS sensvla_core sensvla_text sensvla_vlm sensvla_lidar)
+sensvla_torch_free(ablation.cpp)

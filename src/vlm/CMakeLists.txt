@@ -13,3 +13,4 @@ sensvla_library(sensvla_vlm TORCH
     model.cpp
     random_checkpoint.cpp
   DEPS sensvla_core)
+sensvla_torch_free(qwen3vl_config.cpp)

@@ -15,7 +15,7 @@ endif()
 # Qualitative pictures (eval/qualitative.h): the drawing checked pixel by
 # pixel on hand-made scenes; VizSession and `sensvla viz` on fixture recordings.
 if(TARGET sensvla_eval_run)
-  sensvla_test(test_qualitative TORCH SOURCES test_qualitative.cpp DEPS sensvla_eval_run LABELS unit)
+  sensvla_test(test_qualitative SOURCES test_qualitative.cpp DEPS sensvla_eval_run LABELS unit)
 endif()
 if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
   sensvla_test(test_viz_cli TORCH SOURCES test_viz_cli.cpp DEPS sensvla_eval_run sensvla_data_fixtures LABELS unit)
