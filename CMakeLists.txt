@@ -51,6 +51,22 @@ target_link_libraries(sensvla_pch PUBLIC torch)
 target_precompile_headers(sensvla_pch PUBLIC src/core/pch.h)
 sensvla_warnings(sensvla_pch)
 
+# Test executables compile at -Og in optimised builds: their code is test
+# bodies and naive references, and -O2 makes a torch test's translation unit
+# ~1.5x as slow to compile (26 s against 17 s on the dev VM). The libraries
+# they test keep the build type's flags. The optimisation level must match the
+# PCH's, so the tests get their own.
+set(SENSVLA_TEST_PCH sensvla_pch)
+if(CMAKE_BUILD_TYPE MATCHES "^(RelWithDebInfo|Release)$" AND NOT SENSVLA_ASAN)
+  set(SENSVLA_TEST_OPTIONS -Og)
+  set(SENSVLA_TEST_PCH sensvla_pch_tests)
+  add_library(sensvla_pch_tests OBJECT cmake/pch_anchor.cpp)
+  target_link_libraries(sensvla_pch_tests PUBLIC torch)
+  target_compile_options(sensvla_pch_tests PRIVATE ${SENSVLA_TEST_OPTIONS})
+  target_precompile_headers(sensvla_pch_tests PUBLIC src/core/pch.h)
+  sensvla_warnings(sensvla_pch_tests)
+endif()
+
 # Components in dependency order. A model-only build keeps the targets that
 # need nothing beyond LibTorch and header-only libraries.
 if(SENSVLA_MODEL_ONLY)

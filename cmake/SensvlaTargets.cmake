@@ -35,6 +35,7 @@ endfunction()
 
 # sensvla_test(name [TORCH] SOURCES ... DEPS ... [LABELS unit ...])
 # A GoogleTest executable; every TEST becomes one ctest entry with the labels.
+# Compiled with SENSVLA_TEST_OPTIONS (-Og in optimised builds, CMakeLists.txt).
 function(sensvla_test name)
   cmake_parse_arguments(ARG "TORCH" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT ARG_LABELS)
@@ -46,8 +47,9 @@ function(sensvla_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR}/tests)
+  target_compile_options(${name} PRIVATE ${SENSVLA_TEST_OPTIONS})
   if(ARG_TORCH)
-    target_precompile_headers(${name} REUSE_FROM sensvla_pch)
+    target_precompile_headers(${name} REUSE_FROM ${SENSVLA_TEST_PCH})
   endif()
   sensvla_warnings(${name})
   gtest_discover_tests(${name}
