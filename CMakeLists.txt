@@ -57,7 +57,7 @@ sensvla_warnings(sensvla_pch)
 # they test keep the build type's flags. The optimisation level must match the
 # PCH's, so the tests get their own.
 set(SENSVLA_TEST_PCH sensvla_pch)
-if(CMAKE_BUILD_TYPE MATCHES "^(RelWithDebInfo|Release)$" AND NOT SENSVLA_ASAN)
+if(SENSVLA_BUILD_TESTS AND CMAKE_BUILD_TYPE MATCHES "^(RelWithDebInfo|Release)$" AND NOT SENSVLA_ASAN)
   set(SENSVLA_TEST_OPTIONS -Og)
   set(SENSVLA_TEST_PCH sensvla_pch_tests)
   add_library(sensvla_pch_tests OBJECT cmake/pch_anchor.cpp)
