@@ -26,18 +26,32 @@ option(SENSVLA_SIM_PGO "Build the simulator library with a profile from a short 
 # model targets (core, vlm, lidar, policy, bench) must build without them.
 option(SENSVLA_MODEL_ONLY "Build only the model targets (no I/O libraries)" OFF)
 
-# Global so that every target compiles with identical flags and can share the PCH.
-add_compile_definitions(SENSVLA_VERSION="${PROJECT_VERSION}"
-                        SENSVLA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                        SENSVLA_BINARY_DIR="${CMAKE_BINARY_DIR}")
+# Global so that every target compiles with identical flags and can share the
+# PCH. No absolute path goes here (core/build_paths.h holds them), so that a
+# second clone of the same commit compiles from the ccache.
+add_compile_definitions(SENSVLA_VERSION="${PROJECT_VERSION}")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(SensvlaTargets)
+include(Ccache)
 
-find_package(Torch REQUIRED)
+# LibTorch: by default the one of the pinned Python environment's torch wheel
+# (SENSVLA_PYTHON, set by the Makefile from scripts/setup.sh's environment),
+# described by cmake/TorchWheel.cmake because the wheel's own config needs a
+# CUDA toolkit. With SENSVLA_PYTHON empty, find_package(Torch) finds another
+# LibTorch through CMAKE_PREFIX_PATH (e.g. a GPU machine's, whose CUDA
+# toolkit the wheel's config then uses).
+set(SENSVLA_PYTHON "" CACHE FILEPATH "Python whose torch wheel provides LibTorch")
+if(SENSVLA_PYTHON)
+  include(TorchWheel)
+  sensvla_torch_from_wheel(${SENSVLA_PYTHON})
+else()
+  find_package(Torch REQUIRED)
+  set(SENSVLA_TORCH_CUDA ${CAFFE2_USE_CUDA})
+endif()
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-message(STATUS "LibTorch ${Torch_VERSION} from ${Torch_DIR}")
+message(STATUS "LibTorch ${Torch_VERSION} from ${Torch_DIR}, CUDA compiled in: ${SENSVLA_TORCH_CUDA}")
 
 if(SENSVLA_ASAN)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer

@@ -7,7 +7,9 @@
 #   make bench        build, then run the benchmarks in bench/
 #   make demo         build, then `sensvla demo --scale quick`: simulate, pretrain BEV, train the
 #                     baseline and sensVLA, evaluate both, write runs/demo/report.md (DEMO_SCALE=full)
-#   CMAKE_ARGS=-DCMAKE_PREFIX_PATH=/path/to/torch/share/cmake  to use another LibTorch
+# LibTorch is the torch wheel's of the pinned Python environment (requirements.txt,
+# created by scripts/setup.sh under ~/.cache/sensvla). To use another LibTorch:
+#   make build PYTHON_ENV= CMAKE_ARGS=-DCMAKE_PREFIX_PATH=/path/to/torch/share/cmake
 
 ASAN ?= 0
 ifeq ($(ASAN),1)
@@ -21,6 +23,10 @@ BUILD ?= build
 CTEST_ARGS ?=
 endif
 JOBS ?= $(shell nproc)
+PYTHON_ENV ?= $(shell bash scripts/venv-path.sh)
+ifneq ($(PYTHON_ENV),)
+CMAKE_ARGS += -DSENSVLA_PYTHON=$(PYTHON_ENV)/bin/python
+endif
 
 DEMO_SCALE ?= quick
 DEMO_OUT ?= runs/demo
@@ -32,7 +38,7 @@ all: build
 setup:
 	@bash scripts/setup.sh
 
-$(BUILD)/build.ninja: CMakeLists.txt
+$(BUILD)/build.ninja: CMakeLists.txt requirements.txt
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_ARGS)
 
 configure: setup

@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Installs everything sensVLA builds and tests with on Debian 12, idempotently:
-# the Debian packages, OpenBLAS as the BLAS/LAPACK alternative, and the pinned
-# npm packages under third_party/npm. Skips what is already there and prints
-# what it did. Runs as root, or re-executes itself through sudo.
+# the Debian packages, the pinned Python environment (requirements.txt, whose
+# torch wheel provides LibTorch) under ~/.cache/sensvla, and the pinned npm
+# packages under third_party/npm. Skips what is already there and prints what
+# it did. Runs as root, or re-executes itself through sudo.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
 
 PACKAGES=(
-  build-essential cmake ninja-build pkg-config git
-  libtorch-dev libopenblas0-pthread libgloo-dev
+  build-essential cmake ninja-build pkg-config git ccache
+  python3-venv libgloo-dev
   nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev libturbojpeg0-dev zlib1g-dev libzstd-dev liblz4-dev libfastcdr-dev libisal-dev
@@ -43,18 +44,20 @@ else
   echo "setup: Debian packages already installed"
 fi
 
-# Debian's reference BLAS makes LibTorch's fp32 matmul ~16x slower: point the
-# BLAS and LAPACK alternatives at the pthread OpenBLAS.
-arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
-for lib in libblas.so.3 liblapack.so.3; do
-  target="/usr/lib/$arch/openblas-pthread/$lib"
-  name="$lib-$arch"
-  current=$(update-alternatives --query "$name" 2>/dev/null | sed -n 's/^Value: //p')
-  if [ "$current" != "$target" ]; then
-    update-alternatives --set "$name" "$target" >/dev/null
-    echo "setup: $name -> $target"
-  fi
-done
+# The pinned Python environment, keyed by the hash of requirements.txt. It is
+# complete only once its stamp is written: an interrupted install is redone.
+venv=$(bash scripts/venv-path.sh)
+if [ ! -f "$venv/.sensvla-complete" ]; then
+  echo "setup: creating the Python environment $venv (torch wheel and references; a few GB the first time)"
+  rm -rf "$venv"
+  mkdir -p "$(dirname "$venv")"
+  python3 -m venv "$venv"
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r requirements.txt
+  "$venv/bin/python" -m pip check >/dev/null
+  touch "$venv/.sensvla-complete"
+else
+  echo "setup: Python environment up to date ($venv)"
+fi
 
 # Pinned npm packages (reference implementations for interop tests).
 npm_dir=third_party/npm

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/build_paths.h"
 #include "core/error.h"
 
 namespace sensvla::testing {
@@ -85,8 +86,8 @@ inline RunResult run(const std::string& command, const std::string& stdin_text =
   return result;
 }
 
-inline std::string sensvla_binary() { return std::string(SENSVLA_BINARY_DIR) + "/apps/sensvla/sensvla"; }
-inline std::string source_path(const std::string& relative) { return std::string(SENSVLA_SOURCE_DIR) + "/" + relative; }
+inline std::string sensvla_binary() { return std::string(sensvla::build_paths::binary_dir()) + "/apps/sensvla/sensvla"; }
+inline std::string source_path(const std::string& relative) { return std::string(sensvla::build_paths::source_dir()) + "/" + relative; }
 
 // node and the pinned MCAP reference packages (third_party/npm) are present:
 // the interop tests skip themselves otherwise. Checked once per process.
@@ -95,6 +96,23 @@ inline bool have_mcap_node() {
                          std::filesystem::exists(source_path("third_party/npm/node_modules/@mcap/core")) &&
                          std::filesystem::exists(source_path("third_party/npm/node_modules/@foxglove/rosmsg2-serialization"));
   return ok;
+}
+
+// The pinned Python environment (requirements.txt) the build was configured
+// with, where the parity tests run their references (transformers, peft,
+// tokenizers, mcap, rosbags, safetensors). "" when the build has none; the
+// parity tests then skip, naming scripts/setup.sh. Checked once per process.
+inline std::string reference_python() {
+  static const std::string python = [] {
+    std::string p = sensvla::build_paths::python();
+    return !p.empty() && std::filesystem::exists(p) ? p : std::string();
+  }();
+  return python;
+}
+
+// Runs a reference script from scripts/reference/ with the pinned Python.
+inline RunResult run_reference(const std::string& script_and_args, const std::string& input = "") {
+  return run(reference_python() + " " + source_path("scripts/reference/") + script_and_args, input);
 }
 
 }  // namespace sensvla::testing

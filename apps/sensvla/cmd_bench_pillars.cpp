@@ -9,6 +9,7 @@
 
 #include "command.h"
 #include "core/config.h"
+#include "core/device.h"
 #include "core/progress.h"
 #include "lidar/pillar_bench.h"
 
@@ -72,6 +73,7 @@ void print_human(const lidar::PillarBenchResult& r, const lidar::PillarBenchOpti
 }
 
 void run(const Args& a) {
+  (void)parse_device(a.bench.device);  // refused before any work
   Config config = a.config.empty() ? Config{} : load_config(a.config);
   lidar::PillarBenchOptions o = a.bench;
   o.reference = !a.no_reference;

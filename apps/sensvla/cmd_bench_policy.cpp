@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "command.h"
+#include "core/device.h"
 #include "policy/benchmark.h"
 
 namespace sensvla::cli {
@@ -30,6 +31,7 @@ void setup(CLI::App& bench) {
   cmd->add_option("--tokenizer", o.tokenizer, "tokenizer.json for the random VLM (default: third_party copy)");
   cmd->add_flag("--json", a->json, "print one JSON document on stdout");
   cmd->callback([a] {
+    (void)parse_device(a->options.device);  // refused before any work
     auto options = a->options;
     auto result = policy::run_policy_bench(options);
     std::printf("%s\n",

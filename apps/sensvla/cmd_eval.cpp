@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "core/device.h"
 #include "eval/evaluator.h"
 
 namespace sensvla::cli {
@@ -68,6 +69,7 @@ void setup(CLI::App& root) {
   cmd->add_flag("--quiet", o.quiet, "no progress bar");
   cmd->add_flag("--json", a->json, "print metrics.json on stdout");
   cmd->callback([a] {
+    (void)parse_device(a->options.device);  // refused before any work
     a->options.ablations = split_list(a->ablations);
     a->options.quiet = a->options.quiet || a->json;
     auto doc = eval::evaluate(a->options);

@@ -11,6 +11,7 @@
 
 #include "command.h"
 #include "core/config.h"
+#include "core/device.h"
 #include "core/error.h"
 #include "train/trainer.h"
 
@@ -27,6 +28,7 @@ struct TrainArgs {
 };
 
 void run_train(const TrainArgs& a) {
+  (void)parse_device(a.device, "--device", /*allow_auto=*/true);  // refused before any work
   train::TrainOptions o;
   o.config = load_config(a.config, a.overrides);
   if (a.seed) o.config.train.seed = *a.seed;
@@ -85,8 +87,7 @@ void setup(CLI::App& root) {
   cmd->add_option("--image-width", a->image_width, "resize camera views to this width (default: as recorded)");
   cmd->add_option("--image-height", a->image_height, "resize camera views to this height");
   cmd->add_option("--seed", a->seed, "training seed (overrides train.seed)");
-  cmd->add_option("--device", a->device, "auto (CUDA when available), cpu or cuda")
-      ->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  cmd->add_option("--device", a->device, "auto (CUDA when available), cpu, cuda or cuda:N");
   cmd->add_flag("--no-encoder-cache", a->no_cache, "recompute the frozen ViT and BEV encoders every step");
   cmd->add_option("--cache-dir", a->cache_dir, "frozen-encoder cache directory (default RUN_DIR/cache; may be shared)");
   cmd->add_option("--dump-gradients", a->dump_gradients,

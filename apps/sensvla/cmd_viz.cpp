@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "core/device.h"
 #include "core/error.h"
 #include "eval/qualitative.h"
 
@@ -40,6 +41,7 @@ void print_sequence(const nlohmann::json& r) {
 }
 
 void run_viz(const VizArgs& a) {
+  (void)parse_device(a.device);  // refused before any work
   const int modes = !a.sample.empty() + !a.time.empty() + !a.sequence.empty();
   if (modes != 1) throw_bad_input("viz: give exactly one of --sample, --time or --sequence");
   eval::VizOptions o;

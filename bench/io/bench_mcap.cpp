@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/build_paths.h"
 #include "core/timer.h"
 #include "io/mcap_reader.h"
 #include "io/mcap_writer.h"
@@ -268,7 +269,7 @@ int main(int argc, char** argv) {
 
   nlohmann::json node = nullptr;
   if (with_node) {
-    std::string cmd = std::string("node ") + SENSVLA_SOURCE_DIR + "/scripts/mcap/bench_read.cjs '" + path + "' '" + topic + "'";
+    std::string cmd = std::string("node ") + sensvla::build_paths::source_dir() + "/scripts/mcap/bench_read.cjs '" + path + "' '" + topic + "'";
     FILE* p = popen(cmd.c_str(), "r");
     std::string out;
     char buf[4096];

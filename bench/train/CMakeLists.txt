@@ -2,7 +2,6 @@
 if(TARGET sensvla_train AND TARGET sensvla_sim)
   add_executable(bench_train bench_train.cpp)
   target_link_libraries(bench_train PRIVATE sensvla_train sensvla_sim)
-  target_compile_definitions(bench_train PRIVATE SENSVLA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_precompile_headers(bench_train REUSE_FROM sensvla_pch)
   sensvla_warnings(bench_train)
 endif()

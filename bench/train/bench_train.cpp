@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "core/build_paths.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/timer.h"
@@ -72,7 +73,7 @@ std::vector<EpochRate> epoch_rates(const std::string& run_dir, int batch) {
   return out;
 }
 
-std::string source_file(const std::string& rel) { return std::string(SENSVLA_SOURCE_DIR) + "/" + rel; }
+std::string source_file(const std::string& rel) { return std::string(sensvla::build_paths::source_dir()) + "/" + rel; }
 
 }  // namespace
 

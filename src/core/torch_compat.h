@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <type_traits>
 
@@ -157,7 +158,10 @@ TORCH_MODULE(LayerNorm);
 template <class StateMap>
 typename StateMap::key_type optimizer_state_key(const StateMap&, const torch::Tensor& p) {
   if constexpr (std::is_same_v<typename StateMap::key_type, std::string>) {
-    return c10::guts::to_string(p.unsafeGetTensorImpl());
+    // What 1.13's c10::guts::to_string wrote: the pointer through an ostream.
+    std::ostringstream key;
+    key << p.unsafeGetTensorImpl();
+    return key.str();
   } else {
     return p.unsafeGetTensorImpl();
   }

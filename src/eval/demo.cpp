@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
+#include "core/build_paths.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -80,7 +81,7 @@ constexpr const char* kMarker = ".sensvla-demo";
 
 std::string source_file(const std::string& relative) {
   if (fs::exists(relative)) return fs::absolute(relative).string();
-  return (fs::path(SENSVLA_SOURCE_DIR) / relative).string();
+  return (fs::path(sensvla::build_paths::source_dir()) / relative).string();
 }
 
 std::string first_line_of(const std::string& path, const std::string& key) {

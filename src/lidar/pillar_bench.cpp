@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "core/device.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "lidar/bev_tokens.h"
@@ -62,19 +63,11 @@ struct Timer {
   }
 };
 
-torch::Device bench_device(const std::string& name) {
-  if (name == "cpu") return torch::kCPU;
-  if (name == "cuda") {
-    if (!torch::cuda::is_available()) throw_bad_input("--device: cuda requested, but no CUDA device is available");
-    return torch::kCUDA;
-  }
-  throw_bad_input("--device: expected cpu or cuda, found '" + name + "'");
-}
 
 void bench_model(const Config& config, const PillarBenchOptions& o, Pillariser& pillariser,
                  const torch::Tensor& cloud, Timer& timer, PillarBenchResult& r) {
   torch::NoGradGuard no_grad;
-  auto device = bench_device(o.device);
+  auto device = parse_device(o.device);
   PointPillarsEncoder encoder(config.lidar);
   BevTokenizer tokenizer(config);
   encoder->freeze();
@@ -104,7 +97,7 @@ PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOption
   if (o.points < 1) throw_bad_input("--points: expected a positive count, got " + std::to_string(o.points));
   if (o.threads < 1) throw_bad_input("--threads: expected a positive count, got " + std::to_string(o.threads));
   if (o.repeats < 1) throw_bad_input("--repeats: expected a positive count, got " + std::to_string(o.repeats));
-  auto device = bench_device(o.device);
+  auto device = parse_device(o.device);
   int threads_before = at::get_num_threads();
   at::set_num_threads(o.threads);
   Pillariser pillariser(config.lidar);

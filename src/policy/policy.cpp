@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "core/device.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "policy/policy_impl.h"
@@ -20,18 +21,6 @@ namespace sensvla::policy {
 namespace fs = std::filesystem;
 
 namespace {
-
-torch::Device parse_device(const std::string& name) {
-  if (name != "cpu" && name.rfind("cuda", 0) != 0) throw_bad_input("device: '" + name + "': expected cpu or cuda[:N]");
-  torch::Device device = torch::kCPU;
-  try {
-    device = torch::Device(name);
-  } catch (const c10::Error&) {
-    throw_bad_input("device: '" + name + "': expected cpu or cuda[:N]");
-  }
-  if (device.is_cuda() && !torch::cuda::is_available()) throw_bad_input("device: '" + name + "': no CUDA device");
-  return device;
-}
 
 void check_finite(const float* v, size_t n, const std::string& what) {
   for (size_t i = 0; i < n; ++i)
@@ -124,7 +113,7 @@ ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation) 
 
 Policy Policy::load(const std::string& checkpoint_dir, const std::string& device_name) {
   auto impl = std::make_unique<Impl>();
-  impl->device = parse_device(device_name);
+  impl->device = sensvla::parse_device(device_name, "device");
   impl->state = read_policy_state(checkpoint_dir);
   const std::string tokenizer_path = (fs::path(impl->state.vlm_dir) / "tokenizer.json").string();
   if (!fs::exists(tokenizer_path)) throw_bad_input(tokenizer_path + ": missing (the VLM checkpoint's tokenizer)");

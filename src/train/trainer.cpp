@@ -15,6 +15,7 @@
 #include <torch/torch.h>
 
 #include "core/atomic_file.h"
+#include "core/device.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/progress.h"
@@ -194,12 +195,7 @@ std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::Load
 void Trainer::setup() {
   kind_ = policy::parse_model_kind(options_.model);
   if (options_.threads > 0) torch::set_num_threads(options_.threads);
-  if (options_.device == "cuda" || (options_.device == "auto" && torch::cuda::is_available())) {
-    if (!torch::cuda::is_available()) throw_bad_input("--device cuda: no CUDA device (or LibTorch without CUDA)");
-    device_ = torch::Device(torch::kCUDA, 0);
-  } else if (options_.device != "cpu" && options_.device != "auto") {
-    throw_bad_input("--device '" + options_.device + "': expected auto, cpu or cuda");
-  }
+  device_ = parse_device(options_.device, "--device", /*allow_auto=*/true);
   autocast_ = config_.train.bf16;
   DistEnv env = dist_env_from_environment();
   if (env.enabled()) {

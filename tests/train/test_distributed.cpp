@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <thread>
 
+#include "core/build_paths.h"
 #include "core/error.h"
 #include "loopback_port.h"
 #include "test_util.h"
@@ -21,7 +22,7 @@ using sensvla::testing::run;
 using testing::free_port;
 
 TEST(DataParallel, TwoGlooRanksAgree) {
-  const std::string worker = std::string(SENSVLA_BINARY_DIR) + "/tests/train/train_dist_worker";
+  const std::string worker = std::string(sensvla::build_paths::binary_dir()) + "/tests/train/train_dist_worker";
   const int port = free_port();
   sensvla::testing::RunResult results[2];
   std::thread ranks[2];
