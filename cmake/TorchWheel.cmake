@@ -63,9 +63,16 @@ function(sensvla_torch_from_wheel python)
   endif()
 
   add_library(torch INTERFACE IMPORTED GLOBAL)
+  # libtorch.so exports its own copies of std::filesystem (remove_all, ...),
+  # and a library listed before libstdc++ wins the dynamic symbol lookup:
+  # the program's std::filesystem::remove_all then runs libtorch's copy,
+  # which jumps through a null pointer. Naming libstdc++ first in the
+  # program's DT_NEEDED list (link options precede the objects) makes the
+  # real one win, for the program and for libtorch alike.
   set_target_properties(torch PROPERTIES
     INTERFACE_INCLUDE_DIRECTORIES "${includes}"
     INTERFACE_COMPILE_DEFINITIONS "${defs}"
+    INTERFACE_LINK_OPTIONS "-Wl,--push-state,--no-as-needed,-lstdc++,--pop-state"
     INTERFACE_LINK_LIBRARIES "${libs}")
   # Executables find libtorch*.so through this RUNPATH, the CUDA libraries
   # through libtorch's own.
