@@ -8,12 +8,15 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <system_error>
 
 #include "core/error.h"
 
 namespace sensvla {
+namespace fs = std::filesystem;
 namespace {
 
 std::string parent_dir(const std::string& path) {
@@ -28,6 +31,29 @@ std::string temp_name(const std::string& path) {
   std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
   std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
   return dir + "." + base + ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
+}
+
+void fsync_path(const fs::path& path, bool directory) {
+  const int fd = ::open(path.c_str(), (directory ? (O_RDONLY | O_DIRECTORY) : O_RDONLY) | O_CLOEXEC);
+  if (fd < 0) throw_bad_input(path.string() + ": cannot open to sync: " + std::strerror(errno));
+  ::fsync(fd);
+  ::close(fd);
+}
+
+void sync_tree(const fs::path& dir) {
+  for (const auto& e : fs::recursive_directory_iterator(dir)) fsync_path(e.path(), e.is_directory());
+  fsync_path(dir, true);
+}
+
+// PARENT/.staging-NAME and PARENT/.old-NAME of a directory DIR.
+fs::path beside(const fs::path& dir, const char* prefix) {
+  return dir.parent_path() / (prefix + dir.filename().string());
+}
+
+fs::path target_path(const std::string& dir) {
+  fs::path p = fs::absolute(dir).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();  // "out/" names "out"
+  return p;
 }
 
 }  // namespace
@@ -84,6 +110,41 @@ std::string read_file(const std::string& path) {
   buf << in.rdbuf();
   if (in.bad()) throw_bad_input(path + ": read failed");
   return buf.str();
+}
+
+void recover_replaced_dir(const std::string& dir) {
+  const fs::path target = target_path(dir), old = beside(target, ".old-");
+  std::error_code ec;
+  fs::remove_all(beside(target, ".staging-"), ec);
+  if (!fs::exists(old, ec)) return;
+  if (fs::exists(target, ec)) {
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(old, target, ec);
+    if (ec) throw_bad_input(old.string() + ": cannot put back as " + target.string() + ": " + ec.message());
+  }
+}
+
+void replace_dir_atomic(const std::string& dir, const std::function<void(const std::string& staging)>& fill) {
+  const fs::path target = target_path(dir), staging = beside(target, ".staging-"), old = beside(target, ".old-");
+  std::error_code ec;
+  fs::create_directories(target.parent_path(), ec);
+  if (ec) throw_bad_input(target.parent_path().string() + ": cannot create: " + ec.message());
+  recover_replaced_dir(target.string());
+  fs::create_directories(staging, ec);
+  if (ec) throw_bad_input(staging.string() + ": cannot create: " + ec.message());
+  try {
+    fill(staging.string());
+    sync_tree(staging);
+    if (fs::exists(target)) fs::rename(target, old);
+    fs::rename(staging, target);
+    fsync_path(target.parent_path(), true);
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    if (fs::exists(old, ec) && !fs::exists(target, ec)) fs::rename(old, target, ec);
+    throw;
+  }
+  fs::remove_all(old, ec);
 }
 
 }  // namespace sensvla

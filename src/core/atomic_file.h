@@ -1,10 +1,11 @@
-// Atomic file output: write to a temporary file beside the target, then
-// fsync and rename over it. Readers see either the old file or the complete
-// new one; a failure or crash never leaves a partial file under the target
-// name. Torch-free.
+// Atomic file and directory output: write to a temporary beside the
+// target, fsync it, then rename it over the target. Readers see either the
+// old file (directory) or the complete new one; a failure or crash never
+// leaves a partial one under the target name. Torch-free.
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <string>
 
 namespace sensvla {
@@ -35,5 +36,22 @@ void write_file_atomic(const std::string& path, const std::string& contents);
 
 // Reads a whole file; throws BadInput naming the path if it cannot.
 std::string read_file(const std::string& path);
+
+// Replaces the directory DIR as a whole (checkpoints, evaluation and
+// pretraining outputs). fill(staging) writes the new contents into
+// PARENT/.staging-NAME (created empty); every file in it and the directory
+// are fsynced, and it is renamed to DIR. POSIX cannot rename over a
+// non-empty directory, so a previous DIR goes aside first:
+//   .staging-NAME -> (DIR -> .old-NAME) -> DIR, then .old-NAME removed;
+// a crash between the two renames leaves .old-NAME, which
+// recover_replaced_dir() (and the next replacement) puts back. If fill
+// throws, the staging directory is removed and DIR is unchanged. PARENT is
+// created when missing.
+void replace_dir_atomic(const std::string& dir, const std::function<void(const std::string& staging)>& fill);
+
+// Finishes or undoes an interrupted replace_dir_atomic() of DIR:
+// PARENT/.old-NAME is renamed back when DIR is missing and removed when DIR
+// is complete; a leftover PARENT/.staging-NAME is removed.
+void recover_replaced_dir(const std::string& dir);
 
 }  // namespace sensvla

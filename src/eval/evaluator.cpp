@@ -28,7 +28,6 @@
 #include "policy/model.h"
 #include "text/tokenizer.h"
 #include "train/batch_input.h"
-#include "train/checkpoint_dir.h"
 
 namespace sensvla::eval {
 namespace fs = std::filesystem;
@@ -351,9 +350,7 @@ nlohmann::json evaluate(const EvalOptions& o) {
   doc["seconds"] = watch.seconds();
   doc["out"] = abs_path(o.out_dir);
 
-  const fs::path out = fs::absolute(o.out_dir).lexically_normal();
-  fs::create_directories(out.parent_path());
-  train::write_checkpoint_dir(out.parent_path().string(), out.filename().string(), [&](const std::string& staging) {
+  replace_dir_atomic(o.out_dir, [&](const std::string& staging) {
     write_eval_files(doc, staging);
     if (o.save_predictions) {
       std::ostringstream lines;

@@ -1,8 +1,6 @@
 // `sensvla pretrain-bev` from dataset to encoder directory (see bev_pretrain_run.h).
 #include "lidar/bev_pretrain_run.h"
 
-#include <unistd.h>
-
 #include <torch/torch.h>
 
 #include <cmath>
@@ -173,13 +171,10 @@ nlohmann::json loss_json(const std::vector<LossRecord>& losses) {
   return {{"first", mean(0, head, total)}, {"last", mean(n - tail, n, total)}, {"curve", curve}};
 }
 
-// Staging directory beside OUT, renamed over it once complete.
+// OUT replaced as a whole once complete (replace_dir_atomic).
 void write_outputs(BevPretrainer& trainer, const Config& config, const nlohmann::json& summary, const std::string& out) {
-  const fs::path target = fs::absolute(out);
-  const std::string tag = "." + target.filename().string() + "." + std::to_string(getpid());
-  const fs::path staging = target.parent_path() / (tag + ".staging"), old = target.parent_path() / (tag + ".old");
-  fs::remove_all(staging);
-  try {
+  replace_dir_atomic(out, [&](const std::string& staging_dir) {
+    const fs::path staging(staging_dir);
     save_encoder(*trainer.encoder, config, staging.string());
     std::vector<NamedTensor> head;
     for (const auto& p : trainer.head->named_parameters()) head.push_back({p.key(), p.value().detach().contiguous()});
@@ -187,15 +182,7 @@ void write_outputs(BevPretrainer& trainer, const Config& config, const nlohmann:
     save_safetensors((staging / "bev_head.safetensors").string(), head,
                      {{"format", "sensvla-bev-head"}, {"classes", "background,pile,wall,dump_target,rock"}});
     write_file_atomic((staging / "metrics.json").string(), summary.dump(2) + "\n");
-    if (fs::exists(target)) fs::rename(target, old);
-    fs::rename(staging, target);
-    fs::remove_all(old);
-  } catch (...) {
-    std::error_code ec;
-    fs::remove_all(staging, ec);
-    if (fs::exists(old, ec) && !fs::exists(target, ec)) fs::rename(old, target, ec);
-    throw;
-  }
+  });
 }
 
 // OUT.checkpoint beside OUT: state.safetensors (BevPretrainer::state) and
@@ -220,30 +207,22 @@ nlohmann::json run_identity(const PretrainBevOptions& o, size_t train_samples) {
 
 void save_checkpoint(const BevPretrainer& trainer, const fs::path& dir, int64_t step, const nlohmann::json& run,
                      const std::vector<LossRecord>& losses, const nlohmann::json& val_curve) {
-  const fs::path staging = dir.string() + ".staging", old = dir.string() + ".old";
-  fs::remove_all(staging);
-  if (fs::exists(dir / "state.json")) fs::remove_all(old);  // left by a run killed after its last rename
-  fs::create_directories(staging);
-  std::vector<NamedTensor> tensors;
-  for (auto& [k, v] : trainer.state()) tensors.push_back({k, v.contiguous()});
-  save_safetensors((staging / "state.safetensors").string(), tensors, {{"step", std::to_string(step)}});
-  nlohmann::json l = nlohmann::json::array();
-  for (const auto& r : losses) l.push_back({r.total, r.occupancy, r.cls, r.height});
-  nlohmann::json doc = {{"step", step}, {"run", run}, {"losses", l}, {"val_curve", val_curve}};
-  write_file_atomic((staging / "state.json").string(), doc.dump() + "\n");
-  if (fs::exists(dir)) fs::rename(dir, old);
-  fs::rename(staging, dir);
-  fs::remove_all(old);
+  replace_dir_atomic(dir.string(), [&](const std::string& staging_dir) {
+    const fs::path staging(staging_dir);
+    std::vector<NamedTensor> tensors;
+    for (auto& [k, v] : trainer.state()) tensors.push_back({k, v.contiguous()});
+    save_safetensors((staging / "state.safetensors").string(), tensors, {{"step", std::to_string(step)}});
+    nlohmann::json l = nlohmann::json::array();
+    for (const auto& r : losses) l.push_back({r.total, r.occupancy, r.cls, r.height});
+    nlohmann::json doc = {{"step", step}, {"run", run}, {"losses", l}, {"val_curve", val_curve}};
+    write_file_atomic((staging / "state.json").string(), doc.dump() + "\n");
+  });
 }
 
 // -> the step to continue from; fills losses and val_curve.
 int64_t load_checkpoint(BevPretrainer& trainer, const fs::path& dir, const nlohmann::json& run,
                         std::vector<LossRecord>* losses, nlohmann::json* val_curve) {
-  // A run killed between the two renames of save_checkpoint leaves only .old.
-  if (!fs::exists(dir / "state.json") && fs::exists(dir.string() + ".old")) {
-    fs::remove_all(dir);
-    fs::rename(dir.string() + ".old", dir);
-  }
+  recover_replaced_dir(dir.string());  // a run killed between the two renames of save_checkpoint
   const std::string json_path = (dir / "state.json").string();
   if (!fs::exists(json_path)) throw_bad_input(dir.string() + ": no pretrain-bev checkpoint to resume from");
   auto doc = nlohmann::json::parse(read_file(json_path), nullptr, false);

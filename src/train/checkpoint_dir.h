@@ -1,12 +1,9 @@
 // Checkpoint directories of a training run (issue 10):
 //   RUN_DIR/step-N/, RUN_DIR/last/, RUN_DIR/best/
-// each written whole into a staging directory and then renamed into place,
+// each replaced as a whole by core's replace_dir_atomic() (atomic_file.h),
 // so a reader (or a resumed run after SIGKILL) sees either the previous
-// complete directory or the new complete one. Renaming over a non-empty
-// directory is impossible on POSIX, so a replacement goes
-//   .staging-NAME -> (NAME -> .old-NAME) -> NAME, then .old-NAME removed;
-// a crash between the two renames leaves .old-NAME, which
-// recover_checkpoints() puts back. Torch-free.
+// complete directory or the new complete one; recover_checkpoints() puts
+// back what a crash between its two renames left aside. Torch-free.
 #pragma once
 
 #include <cstdint>
@@ -16,10 +13,9 @@
 
 namespace sensvla::train {
 
-// Creates RUN_DIR/.staging-NAME (emptied first), calls fill(staging_path)
-// to write the files, fsyncs them and the directory, and moves it to
-// RUN_DIR/NAME. If fill throws, the staging directory is removed and
-// nothing under NAME changes.
+// Creates RUN_DIR if needed and replaces RUN_DIR/NAME with what
+// fill(staging_path) writes (replace_dir_atomic). If fill throws, nothing
+// under NAME changes.
 void write_checkpoint_dir(const std::string& run_dir, const std::string& name,
                           const std::function<void(const std::string& staging)>& fill);
 
@@ -27,8 +23,8 @@ void write_checkpoint_dir(const std::string& run_dir, const std::string& name,
 // (last/ and best/ are copies of a step-N directory).
 void copy_checkpoint_dir(const std::string& run_dir, const std::string& from, const std::string& to);
 
-// Finishes or undoes interrupted replacements: .old-NAME without NAME is
-// renamed back; leftover .staging-* directories are removed.
+// Finishes or undoes every interrupted replacement in RUN_DIR
+// (recover_replaced_dir of each .old-NAME and .staging-NAME).
 void recover_checkpoints(const std::string& run_dir);
 
 // Step numbers of RUN_DIR/step-N directories, ascending.
