@@ -7,6 +7,9 @@ if(NOT SENSVLA_MODEL_ONLY)
     DEPS sensvla_io LABELS unit)
   sensvla_test(test_io_cli SOURCES test_inspect_cli.cpp DEPS sensvla_io LABELS unit)
   sensvla_test(test_io_interop SOURCES test_interop.cpp DEPS sensvla_io LABELS interop)
+  # The same against the Python mcap / mcap-ros2-support / rosbags libraries
+  # of the pinned environment (scripts/reference/mcap_*.py, rosbags_*.py).
+  sensvla_test(test_io_py_interop SOURCES test_py_interop.cpp DEPS sensvla_io LABELS interop)
   # The CLI test runs the binary.
   if(TARGET sensvla)
     add_dependencies(test_io_cli sensvla)

@@ -9,6 +9,9 @@ if(NOT SENSVLA_MODEL_ONLY)
 endif()
 if(NOT SENSVLA_MODEL_ONLY)
   sensvla_test(test_sim_interop SOURCES test_sim_interop.cpp DEPS sensvla_sim LABELS interop)
+  # The same against the Python mcap / mcap-ros2-support and rosbags readers
+  # of the pinned environment (scripts/reference/mcap_read.py, rosbags_read.py).
+  sensvla_test(test_sim_py_interop SOURCES test_sim_py_interop.cpp DEPS sensvla_sim LABELS interop)
   sensvla_test(test_sim_cli SOURCES test_sim_cli.cpp DEPS sensvla_io LABELS unit)
   if(TARGET sensvla)
     add_dependencies(test_sim_cli sensvla)
