@@ -115,7 +115,7 @@ TEST_F(TinyPolicy, BadObservationsAreOneLineErrors) {
   obs = sample_observation(10, 4);
   obs.prompt = "sneak <|image_pad|> in";
   EXPECT_NE(error_of([&] { policy.act(obs); }).find("control token"), std::string::npos);
-  EXPECT_NE(error_of([&] { Policy::load(dir(), "tpu"); }).find("device: 'tpu'"), std::string::npos);
+  EXPECT_NE(error_of([&] { Policy::load(dir(), "tpu"); }).find("device 'tpu': expected cpu, cuda or cuda:N"), std::string::npos);
   EXPECT_NE(error_of([&] { Policy::load(tmp->path() + "/nope"); }).find("state.json"), std::string::npos);
 }
 
