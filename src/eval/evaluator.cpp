@@ -22,12 +22,12 @@
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "data/transforms.h"
-#include "eval/observation.h"
 #include "eval/report.h"
+#include "policy/batch_input.h"
 #include "policy/checkpoint.h"
 #include "policy/model.h"
+#include "policy/observation.h"
 #include "text/tokenizer.h"
-#include "train/batch_input.h"
 
 namespace sensvla::eval {
 namespace fs = std::filesystem;
@@ -156,7 +156,7 @@ struct Run {
     for (std::optional<data::Batch> batch; position < samples && (batch = loader.next());) {
       const int64_t count = std::min<int64_t>(batch->size(), samples - position);
       const auto truth = physical_truth(*batch);
-      policy::ModelInput in = train::model_input(*batch, tokenizer, *model);
+      policy::ModelInput in = policy::model_input(*batch, tokenizer, *model);
       const policy::ExpertContext full = model->encode(in);
       const int64_t b = batch->size(), tc = full.context.size(1);
       const int64_t th = model->history->tokens();
@@ -180,7 +180,7 @@ struct Run {
         } else if (name == "img-blur") {
           data::Batch blurred = *batch;
           blur_batch(blurred, options.blur_sigma);
-          emit(name, with_context_of(train::model_input(blurred, tokenizer, *model), full), *batch, truth, position,
+          emit(name, with_context_of(policy::model_input(blurred, tokenizer, *model), full), *batch, truth, position,
                count, &out);
         }
       }
@@ -204,7 +204,7 @@ struct Run {
     int64_t position = 0;
     for (std::optional<data::Batch> batch; position < samples && (batch = loader.next());) {
       const int64_t count = std::min<int64_t>(batch->size(), samples - position);
-      policy::ModelInput in = train::model_input(*batch, tokenizer, *model);
+      policy::ModelInput in = policy::model_input(*batch, tokenizer, *model);
       policy::apply_ablation(in, mask, model->vlm->config);
       emit(name, model->encode(in), *batch, physical_truth(*batch), position, count, records);
       position += count;
@@ -282,7 +282,7 @@ nlohmann::json evaluate(const EvalOptions& o) {
   std::string stats_note = "equal to the data's training split";
   if (!dataset.samples(data::Split::Train).empty()) {
     const NormStats data_stats = dataset.compute_stats();
-    const std::string diff = norm_stats_difference(state.stats, data_stats);
+    const std::string diff = policy::norm_stats_difference(state.stats, data_stats);
     if (!diff.empty()) {
       if (!o.allow_other_data) {
         throw_bad_input(o.checkpoint_dir + "/state.json: " + diff +

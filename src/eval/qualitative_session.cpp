@@ -13,9 +13,9 @@
 #include "data/assembler.h"
 #include "data/sync.h"
 #include "eval/metrics.h"
-#include "eval/observation.h"
 #include "eval/qualitative.h"
 #include "policy/checkpoint.h"
+#include "policy/observation.h"
 
 namespace sensvla::eval {
 namespace {
@@ -51,7 +51,7 @@ bool parse_sample_id(const std::string& id, std::string* sequence, int64_t* t0_n
 
 VizSession::VizSession(const VizOptions& o) : options_(o) {
   const policy::PolicyState state = policy::read_policy_state(o.checkpoint_dir);
-  const ViewSize views = training_view_size(state.json, o.checkpoint_dir + "/state.json");
+  const policy::ViewSize views = policy::training_view_size(state.json, o.checkpoint_dir + "/state.json");
   view_width_ = views.width, view_height_ = views.height;
   model_ = policy::model_kind_name(state.kind);
   policy_ = std::make_unique<policy::Policy>(policy::Policy::load(o.checkpoint_dir, o.device));
@@ -68,7 +68,7 @@ VizSession::VizSession(const VizOptions& o) : options_(o) {
   if (dataset_->samples(data::Split::Train).empty())
     throw_bad_input(o.data_dir +
                     ": no training split to check the checkpoint's statistics against; pass --allow-other-data");
-  const std::string diff = norm_stats_difference(state.stats, dataset_->compute_stats());
+  const std::string diff = policy::norm_stats_difference(state.stats, dataset_->compute_stats());
   if (!diff.empty())
     throw_bad_input(
         o.checkpoint_dir + "/state.json: " + diff +
@@ -150,7 +150,7 @@ const data::Recording& VizSession::checked_recording(int sequence) {
   auto& r = checked_[static_cast<size_t>(sequence)];
   if (!r) {
     auto rec = dataset_->recording(sequence);
-    check_control_rate(*rec, policy_->config().data, options_.checkpoint_dir);
+    policy::check_control_rate(*rec, policy_->config().data, options_.checkpoint_dir);
     r = rec;
   }
   return *r;
@@ -161,8 +161,8 @@ SampleScene VizSession::scene(const data::SampleRef& ref) {
   data::SampleAssembler assembler(dataset_->recording(ref.sequence), policy_->config().data);
   data::Sample sample;
   assembler.assemble(ref.t0, &sample, /*with_lidar=*/true);
-  prepare_views(sample, {view_width_, view_height_});
-  const policy::ActionChunk chunk = policy_->act(observation_from_sample(sample));
+  policy::prepare_views(sample, {view_width_, view_height_});
+  const policy::ActionChunk chunk = policy_->act(policy::observation_from_sample(sample));
 
   SampleScene s;
   s.sequence = sample.sequence;
@@ -200,8 +200,8 @@ SequenceTrace VizSession::trace(int sequence, int step, int every) {
   for (size_t k = 0; k < s.kept.size(); k += static_cast<size_t>(every)) {
     data::Sample sample;
     assembler.assemble(s.kept[k], &sample, lidar);
-    prepare_views(sample, {view_width_, view_height_});
-    const policy::ActionChunk chunk = policy_->act(observation_from_sample(sample));
+    policy::prepare_views(sample, {view_width_, view_height_});
+    const policy::ActionChunk chunk = policy_->act(policy::observation_from_sample(sample));
     std::array<double, kActionDim> truth{}, pred{};
     for (int d = 0; d < kActionDim; ++d) {
       truth[static_cast<size_t>(d)] = sample.actions[static_cast<size_t>(step * kActionDim + d)];

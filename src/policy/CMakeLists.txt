@@ -13,3 +13,14 @@ sensvla_library(sensvla_policy TORCH
     benchmark.cpp
   DEPS sensvla_core sensvla_text sensvla_vlm sensvla_lidar)
 sensvla_torch_free(ablation.cpp)
+
+# From the dataset pipeline to the model: batch_input (a collated
+# data::Batch as ModelInput, for the trainer and the evaluator) and
+# observation (a data::Sample as an Observation with the checkpoint/data
+# agreement checks, for evaluation, `viz` and the runtime). Needs
+# sensvla_data, so not in the model-only build.
+if(TARGET sensvla_data)
+  sensvla_library(sensvla_policy_data TORCH SOURCES batch_input.cpp observation.cpp
+                  DEPS sensvla_policy sensvla_data sensvla_text)
+  sensvla_torch_free(observation.cpp)
+endif()

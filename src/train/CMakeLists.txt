@@ -11,7 +11,7 @@ sensvla_library(sensvla_train TORCH
     metrics_log.cpp
   DEPS sensvla_core)
 sensvla_torch_free(checkpoint_dir.cpp lr_schedule.cpp metrics_log.cpp)
-if(TARGET sensvla_data AND TARGET sensvla_policy AND TARGET sensvla_viz)
-  target_sources(sensvla_train PRIVATE batch_input.cpp encoder_cache.cpp trainer.cpp)
-  target_link_libraries(sensvla_train PUBLIC sensvla_data sensvla_policy sensvla_text sensvla_viz)
+if(TARGET sensvla_policy_data AND TARGET sensvla_viz)
+  target_sources(sensvla_train PRIVATE encoder_cache.cpp trainer.cpp)
+  target_link_libraries(sensvla_train PUBLIC sensvla_data sensvla_policy sensvla_policy_data sensvla_text sensvla_viz)
 endif()

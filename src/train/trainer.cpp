@@ -25,12 +25,12 @@
 #include "core/torch_compat.h"
 #include "data/dataset.h"
 #include "data/loader.h"
+#include "policy/batch_input.h"
 #include "policy/checkpoint.h"
 #include "policy/flow.h"
 #include "policy/model.h"
 #include "text/tokenizer.h"
 #include "train/adamw.h"
-#include "train/batch_input.h"
 #include "train/checkpoint_dir.h"
 #include "train/distributed.h"
 #include "train/encoder_cache.h"
@@ -256,7 +256,7 @@ void Trainer::setup() {
 }
 
 policy::ModelInput Trainer::prepare(const data::Batch& batch) {
-  policy::ModelInput in = model_input(batch, *tokenizer_, *model_);
+  policy::ModelInput in = policy::model_input(batch, *tokenizer_, *model_);
   if (cache_) {
     std::vector<std::string> ids;
     for (int64_t i = 0; i < batch.size(); ++i)

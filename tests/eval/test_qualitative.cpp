@@ -13,7 +13,7 @@
 
 #include "core/error.h"
 #include "eval/metrics.h"
-#include "eval/observation.h"
+#include "policy/observation.h"
 #include "eval/qualitative.h"
 #include "test_util.h"
 
@@ -258,7 +258,7 @@ TEST(Observation, FromSampleCopiesEveryField) {
   s.points = {1, 2, 3, 4, 0.1f};
   for (int i = 0; i < kStateDim; ++i) s.state[size_t(i)] = float(i);
   for (int k = 0; k < 2 * kStateDim; ++k) s.history.push_back(float(100 + k));
-  const policy::Observation o = observation_from_sample(s);
+  const policy::Observation o = policy::observation_from_sample(s);
   ASSERT_TRUE(o.front && o.rear);
   EXPECT_EQ(o.front->width, 4);
   EXPECT_EQ(o.front->height, 3);
@@ -269,21 +269,21 @@ TEST(Observation, FromSampleCopiesEveryField) {
   EXPECT_EQ(o.history[1][0], float(100 + kStateDim));
   EXPECT_EQ(o.prompt, "dig");
   s.cameras_present = false;
-  EXPECT_FALSE(observation_from_sample(s).front);
+  EXPECT_FALSE(policy::observation_from_sample(s).front);
   s.normalized = true;
-  EXPECT_NE(testing::error_of([&] { observation_from_sample(s); }).find("physical units"), std::string::npos);
+  EXPECT_NE(testing::error_of([&] { policy::observation_from_sample(s); }).find("physical units"), std::string::npos);
 }
 
 TEST(Observation, TrainingViewSizeFromStateJson) {
-  EXPECT_FALSE(training_view_size(nlohmann::json::object(), "s").resizes());
+  EXPECT_FALSE(policy::training_view_size(nlohmann::json::object(), "s").resizes());
   const auto j = nlohmann::json::parse(R"({"trainer": {"image_width": 64, "image_height": 48}})");
-  EXPECT_EQ(training_view_size(j, "s").width, 64);
-  EXPECT_EQ(training_view_size(j, "s").height, 48);
+  EXPECT_EQ(policy::training_view_size(j, "s").width, 64);
+  EXPECT_EQ(policy::training_view_size(j, "s").height, 48);
   const auto one_sided = nlohmann::json::parse(R"({"trainer": {"image_width": 64, "image_height": 0}})");
-  EXPECT_NE(testing::error_of([&] { training_view_size(one_sided, "ckpt/state.json"); }).find("ckpt/state.json"),
+  EXPECT_NE(testing::error_of([&] { policy::training_view_size(one_sided, "ckpt/state.json"); }).find("ckpt/state.json"),
             std::string::npos);
   const auto bad = nlohmann::json::parse(R"({"trainer": {"image_width": "64", "image_height": 48}})");
-  EXPECT_NE(testing::error_of([&] { training_view_size(bad, "s"); }).find("trainer.image_width"), std::string::npos);
+  EXPECT_NE(testing::error_of([&] { policy::training_view_size(bad, "s"); }).find("trainer.image_width"), std::string::npos);
 }
 
 TEST(Observation, NormStatsDifferenceNamesTheComponent) {
@@ -292,9 +292,9 @@ TEST(Observation, NormStatsDifferenceNamesTheComponent) {
   a.action.mean = {1, 2};
   a.action.std = {1, 1};
   NormStats b = a;
-  EXPECT_EQ(norm_stats_difference(a, b), "");
+  EXPECT_EQ(policy::norm_stats_difference(a, b), "");
   b.action.mean[1] = 2.5;
-  EXPECT_NE(norm_stats_difference(a, b).find("norm_stats.action.steer.mean"), std::string::npos);
+  EXPECT_NE(policy::norm_stats_difference(a, b).find("norm_stats.action.steer.mean"), std::string::npos);
 }
 
 }  // namespace

@@ -16,7 +16,7 @@
 #include "data/transforms.h"
 #include "data_test_util.h"
 #include "eval/metrics.h"
-#include "eval/observation.h"
+#include "policy/observation.h"
 #include "eval/qualitative.h"
 #include "io/image_codec.h"
 #include "policy/checkpoint.h"
@@ -319,10 +319,10 @@ TEST(VizChecks, ControlRateMismatchIsBadInput) {
   r.path = "x.mcap";
   for (int i = 0; i < 50; ++i) r.command.stamps.push_back(int64_t{i} * 40'000'000);  // 25 Hz
   DataConfig c;
-  EXPECT_NEAR(command_rate_hz(r), 25.0, 1e-9);
-  EXPECT_EQ(error_of([&] { check_control_rate(r, c, "ckpt"); }), "");
+  EXPECT_NEAR(policy::command_rate_hz(r), 25.0, 1e-9);
+  EXPECT_EQ(error_of([&] { policy::check_control_rate(r, c, "ckpt"); }), "");
   c.control_hz = 50;
-  const std::string e = error_of([&] { check_control_rate(r, c, "ckpt"); });
+  const std::string e = error_of([&] { policy::check_control_rate(r, c, "ckpt"); });
   EXPECT_NE(e.find("x.mcap"), std::string::npos);
   EXPECT_NE(e.find("25.00 Hz"), std::string::npos);
   EXPECT_NE(e.find("50.00"), std::string::npos);

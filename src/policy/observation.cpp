@@ -1,5 +1,5 @@
 // Sample -> Observation and the checkpoint/data agreement checks (observation.h).
-#include "eval/observation.h"
+#include "policy/observation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "core/error.h"
 #include "data/transforms.h"
 
-namespace sensvla::eval {
+namespace sensvla::policy {
 namespace {
 
 int view_side(const nlohmann::json& trainer, const char* key, const std::string& where) {
@@ -20,7 +20,7 @@ int view_side(const nlohmann::json& trainer, const char* key, const std::string&
   return v.get<int>();
 }
 
-policy::RgbImage to_policy_image(const io::RgbImage& image) { return {image.height, image.width, image.pixels}; }
+RgbImage to_policy_image(const io::RgbImage& image) { return {image.height, image.width, image.pixels}; }
 
 std::string component_difference(const ComponentStats& saved, const ComponentStats& data, const std::string& what) {
   if (saved.size() != data.size())
@@ -63,12 +63,12 @@ void prepare_views(data::Sample& sample, const ViewSize& size) {
   if (size.resizes()) data::resize_images(sample, size.width, size.height);
 }
 
-policy::Observation observation_from_sample(const data::Sample& s) {
+Observation observation_from_sample(const data::Sample& s) {
   const std::string where = "sample " + s.sequence + " at t0 " + std::to_string(s.t0_ns);
   if (s.normalized) throw_bad_input(where + ": normalised sample, the Policy API expects physical units");
   if (s.history.size() % kStateDim != 0)
     throw_bad_input(where + ": history of " + std::to_string(s.history.size()) + " floats, expected L x 20");
-  policy::Observation o;
+  Observation o;
   if (s.cameras_present) {
     if (!s.cameras[0].pixels.empty()) o.front = to_policy_image(s.cameras[0]);
     if (!s.cameras[1].pixels.empty()) o.rear = to_policy_image(s.cameras[1]);
@@ -103,4 +103,4 @@ void check_control_rate(const data::Recording& recording, const DataConfig& conf
   throw_bad_input(recording.path + buf + " (" + checkpoint + ")");
 }
 
-}  // namespace sensvla::eval
+}  // namespace sensvla::policy

@@ -1,9 +1,10 @@
 // From the dataset to the Policy API: a data::Sample (physical units, as
 // SampleAssembler builds it) becomes a policy::Observation, with the camera
 // views resized the way the checkpoint's trainer resized them, after the
-// checks that the checkpoint and the recordings agree. The evaluator, `viz`
-// and the demo share these, so every tool feeds a checkpoint what training
-// fed it, and refuse data the checkpoint was not trained for.
+// checks that the checkpoint and the recordings agree. The evaluator and
+// `viz` share these (and the closed-loop runtime is meant to), so every tool
+// feeds a checkpoint what training fed it and refuses data the checkpoint
+// was not trained for.
 //
 // The training resize is read from state.json, "trainer": {"image_width",
 // "image_height"} (written by `sensvla train --image-width/--image-height`);
@@ -19,7 +20,7 @@
 #include "data/sample.h"
 #include "policy/policy.h"
 
-namespace sensvla::eval {
+namespace sensvla::policy {
 
 struct ViewSize {
   int width = 0, height = 0;  // 0 x 0: keep the recorded size
@@ -37,7 +38,7 @@ void prepare_views(data::Sample& sample, const ViewSize& size);
 // cloud, s(t0), the L history states (oldest first) and the prompt.
 // BadInput for a normalised sample (the Policy API takes physical units) or
 // a history that is not (L, 20).
-policy::Observation observation_from_sample(const data::Sample& sample);
+Observation observation_from_sample(const data::Sample& sample);
 
 // The first statistic (mean or std of a component) where a checkpoint's
 // saved normalisation statistics and the data's training-split statistics
@@ -55,4 +56,4 @@ double command_rate_hz(const data::Recording& recording);
 // strides are counted in ticks, so another rate means other time spans).
 void check_control_rate(const data::Recording& recording, const DataConfig& config, const std::string& checkpoint);
 
-}  // namespace sensvla::eval
+}  // namespace sensvla::policy

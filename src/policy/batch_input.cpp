@@ -1,5 +1,5 @@
 // data::Batch -> policy::ModelInput (see batch_input.h).
-#include "train/batch_input.h"
+#include "policy/batch_input.h"
 
 #include <torch/torch.h>
 
@@ -7,15 +7,14 @@
 #include "text/prompt.h"
 #include "vlm/image_preprocess.h"
 
-namespace sensvla::train {
+namespace sensvla::policy {
 
-policy::ModelInput model_input(const data::Batch& batch, const text::Tokenizer& tokenizer,
-                               policy::PolicyModelImpl& model) {
+ModelInput model_input(const data::Batch& batch, const text::Tokenizer& tokenizer, PolicyModelImpl& model) {
   if (!batch.normalized) throw_internal("model_input: the batch must be normalised");
   const torch::Device device = model.device();
   const auto& vc = model.vlm->config;
   const int64_t b = batch.size();
-  policy::ModelInput in;
+  ModelInput in;
   std::vector<torch::Tensor> pixel_parts;
   const bool have_images = batch.images.defined() && batch.images.dim() == 5 && batch.images.size(2) > 0;
   for (int64_t i = 0; i < b; ++i) {
@@ -37,11 +36,11 @@ policy::ModelInput model_input(const data::Batch& batch, const text::Tokenizer& 
   in.history = batch.history.to(device);
   in.history_keep = batch.history_keep.to(device);
   in.history_present = batch.history_present.to(device);
-  if (model.kind == policy::ModelKind::SensVLA) {
+  if (model.kind == ModelKind::SensVLA) {
     in.points = batch.points.to(device);
     in.point_batch = batch.point_batch.to(device);
   }
   return in;
 }
 
-}  // namespace sensvla::train
+}  // namespace sensvla::policy
