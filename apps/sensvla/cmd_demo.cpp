@@ -1,7 +1,7 @@
 // `sensvla demo [--scale quick|full] [--out runs/demo] [--seed S] [--json]`:
 // simulate, index, pretrain the BEV encoder, train the baseline and
 // sensVLA, evaluate both with every ablation, draw pictures and write
-// OUT/report.md (eval/demo.h). `make demo` runs the quick scale.
+// OUT/report.md (pipeline/demo.h). `make demo` runs the quick scale.
 #include <cstdio>
 #include <memory>
 
@@ -10,13 +10,13 @@
 
 #include "command.h"
 #include "core/progress.h"
-#include "eval/demo.h"
+#include "pipeline/demo.h"
 
 namespace sensvla::cli {
 namespace {
 
 struct DemoArgs {
-  eval::DemoOptions options;
+  pipeline::DemoOptions options;
   bool json = false;
 };
 
@@ -35,7 +35,7 @@ void setup(CLI::App& root) {
   cmd->add_flag("--quiet", o.quiet, "no progress bars (stage lines still go to stderr)");
   cmd->add_flag("--json", a->json, "print demo.json on stdout");
   cmd->callback([a] {
-    auto doc = eval::run_demo(a->options);
+    auto doc = pipeline::run_demo(a->options);
     if (a->json) {
       std::printf("%s\n", doc.dump(2).c_str());
       return;

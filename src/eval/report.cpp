@@ -188,4 +188,128 @@ std::string per_step_csv(const ModelMetrics& m) {
   return s.str();
 }
 
+namespace {
+
+std::string discard_table(const nlohmann::json& discarded) {
+  std::ostringstream s;
+  s << "| reason | ticks |\n|---|---:|\n";
+  for (const auto& [reason, n] : discarded.items()) s << "| " << reason << " | " << n.get<int64_t>() << " |\n";
+  return s.str();
+}
+
+// A figure that may be null (no validation ran): the number or "n/a".
+std::string optional_figure(const nlohmann::json& v, int decimals = 3) {
+  return v.is_number() ? fmt(v.get<double>(), decimals) : "n/a";
+}
+
+void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
+  const std::string scale = at(d, {"scale"}).get<std::string>();
+  md << "# sensVLA demo report (scale " << scale << ")\n\n"
+     << "Date " << at(d, {"date"}).get<std::string>() << "; machine: "
+     << at(d, {"machine", "description"}).get<std::string>() << ". Config `" << at(d, {"config"}).get<std::string>()
+     << "`, seed " << at(d, {"seed"}).get<uint64_t>() << ".\n\n"
+     << "Everything here is produced by `sensvla demo --scale " << scale
+     << "` from nothing but the simulator: the data are simulated, the Qwen3-VL base is a *random* tiny "
+        "checkpoint (no pretrained weights can be downloaded on this machine; the tokenizer is the real Qwen3 one), "
+        "the PointPillars encoder is pretrained here on the simulator's ground-truth BEV maps, and both policies are "
+        "trained with the `tiny` config. The numbers show the pipeline working and the effect of the lidar pathway "
+        "on this data; they are not the paper's model.\n\n";
+  md << "## Findings of the paper, checked on this run\n\n";
+  int n = 1;
+  for (const auto& f : at(d, {"findings"})) {
+    md << n++ << ". " << f.at("claim").get<std::string>() << ": **" << (f.at("holds").get<bool>() ? "holds" : "does not hold")
+       << "** — " << f.at("numbers").get<std::string>() << ".\n";
+  }
+}
+
+void demo_tables(const ModelMetrics& d, std::ostringstream& md) {
+  const std::vector<ModelMetrics> models = {{"baseline", "eval/baseline/metrics.json", &at(d, {"eval", "baseline"})},
+                                            {"sensvla", "eval/sensvla/metrics.json", &at(d, {"eval", "sensvla"})}};
+  const auto& ours = models[1];
+  md << "\n## Table I — physical RMSE by task group (full inputs; relative change of sensVLA vs the baseline)\n\n"
+     << table1_markdown(models) << "\n"
+     << "Units: vx m/s, steer rad, dx/dy/dx+dy/FDE/ADE m, arm_rate/bucket_rate rad/s. "
+     << at(ours, {"samples"}).get<int64_t>() << " validation samples (every " << at(ours, {"stride"}).get<int64_t>()
+     << "-th of " << at(ours, {"val_samples"}).get<int64_t>() << "), noise seed " << at(ours, {"seed"}).get<int64_t>()
+     << ", " << at(ours, {"draws"}).get<int>() << " draw per sample.\n\n"
+     << "## Table II — robustness ablations (Agg = mean z-space RMSE; Δ× = Agg / Agg(full))\n\n"
+     << table2_markdown(models) << "\n"
+     << "The baseline has no BEV pathway, so it has no no-bev row. img-blur: Gaussian sigma "
+     << fmt(number(ours, {"blur_sigma"}), 1) << " px.\n\n";
+}
+
+void demo_pictures(const ModelMetrics& d, std::ostringstream& md) {
+  md << "## Pictures\n\n";
+  for (const auto& p : at(d, {"pictures"})) {
+    md << "**" << p.at("model").get<std::string>() << ", " << p.at("group").get<std::string>() << "** ("
+       << (p.at("kind") == "sample" ? "sample " + p.at("sample").get<std::string>() +
+                                          ": BEV of the fused cloud, ground-truth 2 s path green, prediction red, "
+                                          "front and rear views"
+                                    : "sequence " + p.at("sequence").get<std::string>() +
+                                          ": first predicted step vs truth over the sequence")
+       << ")\n\n![](" << p.at("file").get<std::string>() << ")\n\n";
+  }
+  md << "Training curves: [baseline](train/baseline/loss.png), [sensVLA](train/sensvla/loss.png).\n\n";
+}
+
+void demo_data(const ModelMetrics& d, std::ostringstream& md) {
+  const auto& data = at(d, {"data"});
+  const auto& scale = at(d, {"scale_settings"});
+  md << "## Data\n\n"
+     << data.at("sequences").get<int64_t>() << " sequences (" << scale.at("loading_sequences").get<int>() << " loading, "
+     << scale.at("driving_sequences").get<int>() << " driving, " << fmt(scale.at("duration_s").get<double>(), 0)
+     << " s each; " << scale.at("val_per_group").get<int>() << " of each group held out for validation), "
+     << data.at("ticks").get<int64_t>() << " command ticks, " << data.at("samples").at("train").get<int64_t>()
+     << " training and " << data.at("samples").at("val").get<int64_t>()
+     << " validation samples.\n\nDiscard report (ticks not used as samples, by the first reason that applies):\n\n"
+     << discard_table(data.at("discarded")) << "\n";
+  if (!data.at("problems").empty()) {
+    md << "Problems found while reading:\n\n";
+    for (const auto& p : data.at("problems")) md << "- " << p.get<std::string>() << "\n";
+    md << "\n";
+  }
+}
+
+void demo_training(const ModelMetrics& d, std::ostringstream& md) {
+  const auto& bev = at(d, {"bev"});
+  md << "## BEV pretraining\n\n"
+     << bev.at("steps").get<int64_t>() << " steps; validation occupancy IoU "
+     << optional_figure(bev.at("val").at("occupancy_iou")) << ", mean class IoU "
+     << optional_figure(bev.at("val").at("mean_iou")) << ".\n\n";
+  md << "## Training\n\n| model | steps | final loss | best validation Agg | samples/s | seconds |\n"
+        "|---|---:|---:|---:|---:|---:|\n";
+  for (const char* model : {"baseline", "sensvla"}) {
+    const auto& t = at(d, {"train", model});
+    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << fmt(t.at("final_loss").get<double>())
+       << " | " << optional_figure(t.at("best_val_agg_z")) << " | " << fmt(t.at("samples_per_s").get<double>(), 1)
+       << " | " << fmt(t.at("seconds").get<double>(), 0) << " |\n";
+  }
+}
+
+void demo_stage_times(const ModelMetrics& d, std::ostringstream& md) {
+  md << "\n## Time per stage\n\n| stage | seconds |\n|---|---:|\n";
+  double total = 0;
+  for (const auto& s : at(d, {"stages"})) {
+    md << "| " << s.at("name").get<std::string>() << " | " << fmt(s.at("seconds").get<double>(), 0) << " |\n";
+    total += s.at("seconds").get<double>();
+  }
+  md << "| total (before the report) | " << fmt(total, 0) << " |\n\n"
+     << "Each model's evaluation (metrics.json, report.md, CSVs, predictions.jsonl) is under `eval/<model>/`; "
+        "`sensvla compare eval/baseline eval/sensvla` rebuilds the tables from those files.\n";
+}
+
+}  // namespace
+
+std::string demo_report_markdown(const nlohmann::json& demo, const std::string& source) {
+  const ModelMetrics d{"demo", source, &demo};
+  std::ostringstream md;
+  demo_introduction(d, md);
+  demo_tables(d, md);
+  demo_pictures(d, md);
+  demo_data(d, md);
+  demo_training(d, md);
+  demo_stage_times(d, md);
+  return md.str();
+}
+
 }  // namespace sensvla::eval

@@ -1,8 +1,9 @@
 // Tables of the evaluation (SPEC §7, the paper's Table I and II) as
 // Markdown and CSV, from metrics.json documents, for one model or several
-// side by side (`sensvla compare`). Rendering reads the JSON, not the C++
-// structs, so a report can be rebuilt from files alone; a missing key is a
-// BadInput error naming the file and the key path. Torch-free.
+// side by side (`sensvla compare`), and the demo's report.md from its
+// demo.json. Rendering reads the JSON, not the C++ structs, so a report can
+// be rebuilt from files alone; a missing key is a BadInput error naming the
+// file and the key path. Torch-free.
 #pragma once
 
 #include <string>
@@ -37,5 +38,12 @@ std::string per_step_csv(const ModelMetrics& model);  // ablation,group,step,com
 
 // "-28.1 %" for (value - reference) / reference; "n/a" when reference is 0.
 std::string relative_change(double value, double reference);
+
+// The demo's report.md (pipeline/demo.h) from its demo.json document as it
+// stands before the report stage: the paper's findings, Table I and II of
+// doc.eval.{baseline,sensvla}, the pictures, the data and its discard
+// report, BEV pretraining, training and the time per stage so far.
+// `source` names the document in errors.
+std::string demo_report_markdown(const nlohmann::json& demo, const std::string& source = "demo.json");
 
 }  // namespace sensvla::eval

@@ -22,8 +22,3 @@ if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
   target_include_directories(test_viz_cli PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
   add_dependencies(test_viz_cli sensvla)
 endif()
-# `sensvla demo --scale smoke`: every stage of the main job (a few minutes on 2 cores).
-if(TARGET sensvla_eval AND TARGET sensvla)
-  sensvla_test(test_demo_cli SOURCES test_demo_cli.cpp DEPS sensvla_eval LABELS slow TIMEOUT 1500)
-  add_dependencies(test_demo_cli sensvla)
-endif()

@@ -14,7 +14,7 @@
 #include "eval/metrics.h"
 #include "test_util.h"
 
-namespace sensvla::eval {
+namespace sensvla::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
@@ -57,7 +57,7 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
     std::ifstream st(out + "/train/" + model + "/best/state.json");
     const auto state = nlohmann::json::parse(st);
     const NormStats stats = norm_stats_from_json(state["norm_stats"], "state.json");
-    const auto again = metrics_to_json(compute_metrics(read_predictions(out + "/eval/" + model + "/predictions.jsonl"), stats.action));
+    const auto again = eval::metrics_to_json(eval::compute_metrics(eval::read_predictions(out + "/eval/" + model + "/predictions.jsonl"), stats.action));
     for (const auto& [name, a] : metrics["ablations"].items())
       EXPECT_DOUBLE_EQ(a["agg_z"].get<double>(), again["ablations"][name]["agg_z"].get<double>()) << model << " " << name;
     EXPECT_EQ(metrics["model"], model);
@@ -74,4 +74,4 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
 }
 
 }  // namespace
-}  // namespace sensvla::eval
+}  // namespace sensvla::pipeline

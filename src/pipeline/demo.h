@@ -10,9 +10,14 @@
 //   6 sensvla    train sensVLA with the frozen pretrained BEV encoder
 //   7 eval       both models, every ablation, predictions saved
 //   8 pictures   BEV + cameras with both paths, per-sequence traces
-//   9 report     OUT/report.md: Table I and II side by side, the three
-//                findings of the paper checked against the numbers, the
-//                discard report, pictures, timing of every stage
+//   9 report     OUT/report.md (eval/report.h renders it from demo.json):
+//                Table I and II side by side, the three findings of the
+//                paper checked against the numbers, the discard report,
+//                pictures, timing of every stage
+//
+// Orchestration only: each stage calls the library entry point of its own
+// command (sim, data, vlm, lidar, train, eval), so this layer sits above
+// all of them and nothing below depends on it.
 //
 // Layout of OUT (default runs/demo): data/, split.json, vlm/, bev/,
 // train/{baseline,sensvla}/, eval/{baseline,sensvla}/, pictures/,
@@ -20,11 +25,12 @@
 // directory that is not one is refused.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include <nlohmann/json_fwd.hpp>
 
-namespace sensvla::eval {
+namespace sensvla::pipeline {
 
 struct DemoScale {
   std::string name;
@@ -54,7 +60,8 @@ struct DemoOptions {
 };
 
 // Runs every stage; returns demo.json
-// {"scale", "out", "machine", "stages": [{"name", "seconds"}], "data", "bev", "train", "eval", "findings", "report"}.
+// {"scale", "scale_settings", "out", "machine", "date", "seed", "config", "simulation", "data", "vlm", "bev",
+//  "train", "eval", "findings", "pictures", "stages": [{"name", "seconds"}], "seconds", "report"}.
 nlohmann::json run_demo(const DemoOptions& options);
 
-}  // namespace sensvla::eval
+}  // namespace sensvla::pipeline
