@@ -26,6 +26,30 @@ std::map<std::string, Split> split_sequences(const std::vector<std::string>& nam
   return out;
 }
 
+SplitLists hold_out_last_per_group(const std::vector<GroupedSequence>& sequences, int64_t val_per_group) {
+  std::vector<std::string> groups;
+  std::map<std::string, std::vector<std::string>> names_of;
+  for (const auto& s : sequences) {
+    if (!names_of.count(s.task_group)) groups.push_back(s.task_group);
+    names_of[s.task_group].push_back(s.name);
+  }
+  SplitLists split;
+  for (const auto& group : groups) {
+    auto& names = names_of[group];
+    std::sort(names.begin(), names.end());
+    const size_t train = names.size() > static_cast<size_t>(std::max<int64_t>(val_per_group, 0))
+                             ? names.size() - static_cast<size_t>(std::max<int64_t>(val_per_group, 0))
+                             : 0;
+    for (size_t i = 0; i < names.size(); ++i) (i < train ? split.train : split.val).push_back(names[i]);
+  }
+  return split;
+}
+
+void write_split_file(const std::string& path, const SplitLists& split) {
+  const nlohmann::json j = {{split_name(Split::Train), split.train}, {split_name(Split::Val), split.val}};
+  write_file_atomic(path, j.dump(2) + "\n");
+}
+
 std::map<std::string, Split> load_split_file(const std::string& path, const std::vector<std::string>& names) {
   nlohmann::json j;
   try {

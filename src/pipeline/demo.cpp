@@ -226,21 +226,13 @@ void simulate(DemoRun& run) {
   run.doc["simulation"] = {{"preset", "demo"}, {"duration_s", run.scale.duration_s}, {"files", files}};
 }
 
-// 2: index; hold out the last val_per_group sequences of each group.
+// 2: index; hold out the last val_per_group sequences of each group (the
+// scenario each was simulated as), so that validation has both.
 void index_dataset(DemoRun& run) {
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(run.data_dir))
-    if (e.path().extension() == ".mcap") names.push_back(e.path().stem().string());
-  std::sort(names.begin(), names.end());
-  nlohmann::json sp = {{"train", nlohmann::json::array()}, {"val", nlohmann::json::array()}};
-  for (const char* group : {"_loading", "_driving"}) {
-    std::vector<std::string> g;
-    for (const auto& n : names)
-      if (n.size() > 8 && n.compare(n.size() - 8, 8, group) == 0) g.push_back(n);
-    for (size_t i = 0; i < g.size(); ++i)
-      sp[i + run.scale.val_per_group >= g.size() ? "val" : "train"].push_back(g[i]);
-  }
-  write_file_atomic(run.split_file, sp.dump(2) + "\n");
+  std::vector<data::GroupedSequence> sequences;
+  for (const auto& f : run.doc["simulation"]["files"])
+    sequences.push_back({fs::path(f["path"].get<std::string>()).stem().string(), f["scenario"].get<std::string>()});
+  data::write_split_file(run.split_file, data::hold_out_last_per_group(sequences, run.scale.val_per_group));
   data::DatasetOptions dopt;
   dopt.dir = run.data_dir;
   dopt.config = run.config.data;

@@ -37,6 +37,27 @@ TEST(Split, DeterministicDisjointAndProportional) {
   EXPECT_TRUE(differs) << "the seed must matter";
 }
 
+TEST(Split, HoldOutTheLastOfEveryGroupAndReadItBack) {
+  const std::vector<GroupedSequence> sequences = {{"seq_00002_loading", "loading"}, {"seq_00000_loading", "loading"},
+                                                  {"seq_00001_loading", "loading"}, {"seq_00000_driving", "driving"},
+                                                  {"seq_00001_driving", "driving"}, {"seq_00000_other", "other"}};
+  const SplitLists s = hold_out_last_per_group(sequences, 1);
+  // Groups in order of first appearance, names sorted within each; a group
+  // of one sequence goes to validation.
+  EXPECT_EQ(s.train, (std::vector<std::string>{"seq_00000_loading", "seq_00001_loading", "seq_00000_driving"}));
+  EXPECT_EQ(s.val, (std::vector<std::string>{"seq_00002_loading", "seq_00001_driving", "seq_00000_other"}));
+  EXPECT_EQ(hold_out_last_per_group(sequences, 0).val.size(), 0u);
+  EXPECT_EQ(hold_out_last_per_group(sequences, 5).train.size(), 0u);
+
+  testing::TempDir dir;
+  write_split_file(dir.file("split.json"), s);
+  std::vector<std::string> names;
+  for (const auto& q : sequences) names.push_back(q.name);
+  const auto back = load_split_file(dir.file("split.json"), names);
+  for (const auto& n : s.train) EXPECT_EQ(back.at(n), Split::Train) << n;
+  for (const auto& n : s.val) EXPECT_EQ(back.at(n), Split::Val) << n;
+}
+
 TEST(Split, FileMustListEverySequenceOnce) {
   testing::TempDir dir;
   testing::write_bytes(dir.file("s.json"), R"({"train": ["a"], "val": ["b"]})");
