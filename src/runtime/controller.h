@@ -1,7 +1,7 @@
 // The runtime's controller: one 40 ms tick of SPEC §10, from message
 // summaries and chunks to one LoaderCommand, the mode and /runtime/status.
 //
-//   message thread ─ on_message(summary) ─┐
+//   control thread ─ on_message(summary) ─┐
 //                                          ├─ tick(now) ─► LoaderCommand, mode, status
 //   inference thread ─ on_chunk(chunk) ──► LatestSlot ┘        │
 //        ▲                                                     ▼
