@@ -16,6 +16,7 @@ PACKAGES=(
   libpng-dev libturbojpeg0-dev zlib1g-dev libzstd-dev liblz4-dev libfastcdr-dev libisal-dev
   libpcre2-dev libutf8proc-dev
   clang libclang-rt-14-dev
+  libfastrtps-dev cyclonedds-dev cyclonedds-tools
 )
 
 if [ "$(id -u)" -ne 0 ]; then
