@@ -29,6 +29,7 @@ sensvla_library(sensvla_text
     pretokenizer.cpp
     prompt.cpp
     reference_bpe.cpp
+    reference_unicode.cpp
     tokenizer.cpp
     tokenizer_json.cpp
     utf8.cpp

@@ -1,5 +1,6 @@
-// PCRE2 specifics: UCP makes \s, \d, \w and POSIX classes Unicode-aware (as
-// \p{L} already is), NO_UTF_CHECK skips a second validation of text the
+// PCRE2 specifics: the pattern is first aligned with the reference's Unicode
+// tables (reference_unicode.h), UCP makes the classes that remain
+// Unicode-aware, NO_UTF_CHECK skips a second validation of text the
 // tokenizer has checked, and a match that exhausts the JIT stack (only
 // possible on pathological inputs) is retried with the interpreter rather
 // than failing.
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "text/reference_unicode.h"
 
 namespace sensvla::text {
 namespace {
@@ -49,29 +51,52 @@ bool next_match(const pcre2_code* code, bool jit, std::string_view text, size_t 
   return true;
 }
 
+pcre2_code* compile(const std::string& pattern, int* error, PCRE2_SIZE* error_offset) {
+  return pcre2_compile(reinterpret_cast<PCRE2_SPTR>(pattern.data()), pattern.size(), PCRE2_UTF | PCRE2_UCP, error,
+                       error_offset, nullptr);
+}
+
 }  // namespace
 
 RegexSplitter::RegexSplitter(const std::string& pattern) : pattern_(pattern) {
   int error = 0;
   PCRE2_SIZE error_offset = 0;
-  code_ = pcre2_compile(reinterpret_cast<PCRE2_SPTR>(pattern.data()), pattern.size(), PCRE2_UTF | PCRE2_UCP, &error,
-                        &error_offset, nullptr);
-  if (code_ == nullptr) {
+  // The pattern as written is compiled first, so that errors name its offsets.
+  pcre2_code* verbatim = compile(pattern, &error, &error_offset);
+  if (verbatim == nullptr) {
     throw_bad_input("pre-tokenizer regex does not compile at pattern offset " + std::to_string(error_offset) + ": " +
                     pcre2_message(error));
   }
+  pcre2_code_free(verbatim);
+  compiled_pattern_ = align_pattern_with_reference(pattern, true);
+  for (bool newer : {true, false}) {
+    const std::string aligned = newer ? compiled_pattern_ : align_pattern_with_reference(pattern, false);
+    pcre2_code* code = compile(aligned, &error, &error_offset);
+    if (code == nullptr) {
+      pcre2_code_free(code_);
+      throw_internal("aligned pre-tokenizer regex does not compile at offset " + std::to_string(error_offset) + ": " +
+                     pcre2_message(error));
+    }
+    (newer ? code_ : plain_code_) = code;
+  }
   // Without JIT support in the library the interpreter gives identical matches, only slower.
-  jit_ = pcre2_jit_compile(code_, PCRE2_JIT_COMPLETE) == 0;
+  jit_ = pcre2_jit_compile(code_, PCRE2_JIT_COMPLETE) == 0 && pcre2_jit_compile(plain_code_, PCRE2_JIT_COMPLETE) == 0;
 }
 
-RegexSplitter::~RegexSplitter() { pcre2_code_free(code_); }
+RegexSplitter::~RegexSplitter() {
+  pcre2_code_free(code_);
+  pcre2_code_free(plain_code_);
+}
 
 void RegexSplitter::split(std::string_view text, const std::function<void(std::string_view)>& on_word) const {
-  MatchScratch scratch(code_);
+  // Letters newer than PCRE2's tables are rare; the pattern that lists them
+  // is only run on text that holds one.
+  const pcre2_code* code = has_newer_letters(text) ? code_ : plain_code_;
+  MatchScratch scratch(code);
   size_t at = 0;  // end of the last word handed out
   size_t search = 0;
   size_t begin = 0, end = 0;
-  while (search <= text.size() && next_match(code_, jit_, text, search, &scratch, &begin, &end)) {
+  while (search <= text.size() && next_match(code, jit_, text, search, &scratch, &begin, &end)) {
     if (begin > at) on_word(text.substr(at, begin - at));  // a gap is a word of its own
     if (end > begin) {
       on_word(text.substr(begin, end - begin));

@@ -11,3 +11,5 @@ sensvla_test(test_text_interop SOURCES test_tokenizer_interop.cpp DEPS sensvla_t
 if(TARGET sensvla)
   add_dependencies(test_text sensvla)
 endif()
+# Parity with Hugging Face tokenizers (Rust) from the pinned Python environment.
+sensvla_test(test_text_hf_parity SOURCES test_tokenizer_hf_parity.cpp DEPS sensvla_text LABELS interop)

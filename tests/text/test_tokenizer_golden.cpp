@@ -139,11 +139,13 @@ TEST(Qwen3Tokenizer, WhitespaceSplitsLikeTheReferenceRegex) {
   EXPECT_TRUE(qwen3().pre_tokenizer().jit());
 }
 
-// \s is Unicode White_Space (as in Oniguruma, which Hugging Face's Rust
-// tokenizers use, and Python's `regex`): NEL is whitespace, BOM is not.
-// JavaScript's \s says the opposite for both, so the JS reference splits
-// these differently ({"x", " ", " \u0085", " '", "y"} and {"a", "  ",
-// "\ufeffb"}); such strings are kept out of the golden corpus.
+// \s is Unicode White_Space, as in Oniguruma, which Hugging Face's Rust
+// tokenizers use (and Python's `regex`): NEL is whitespace, BOM is not, nor
+// is U+180E, which PCRE2's own \s would take. JavaScript's \s says the
+// opposite for NEL and BOM, so the JS reference splits these differently
+// ({"x", " ", " \u0085", " '", "y"} and {"a", "  ", "\ufeffb"}); such
+// strings are kept out of the golden corpus, and test_tokenizer_hf_parity.cpp
+// checks them against the Rust library.
 TEST(Qwen3Tokenizer, WhitespaceIsUnicodeWhiteSpaceNotJsWhitespace) {
   auto words = [](const std::string& s) {
     std::vector<std::string> out;
@@ -153,6 +155,21 @@ TEST(Qwen3Tokenizer, WhitespaceIsUnicodeWhiteSpaceNotJsWhitespace) {
   using W = std::vector<std::string>;
   EXPECT_EQ(words("x  \u0085 'y"), (W{"x", "  \u0085", " '", "y"}));
   EXPECT_EQ(words("a  \ufeffb"), (W{"a", " ", " \ufeff", "b"}));
+  EXPECT_EQ(words("a \u180e'D"), (W{"a", " \u180e'", "D"}));
+}
+
+// Letters and numbers of Unicode 15.0-16.0, which PCRE2 10.42 does not know,
+// are classed as the Rust tokenizers' Oniguruma classes them.
+TEST(Qwen3Tokenizer, NewerLettersAndNumbersAsInTheReference) {
+  auto words = [](const std::string& s) {
+    std::vector<std::string> out;
+    for (auto w : qwen3().pre_tokenizer().split(s)) out.emplace_back(w);
+    return out;
+  };
+  using W = std::vector<std::string>;
+  EXPECT_EQ(words("a\U00031350'S"), (W{"a\U00031350", "'S"}));       // CJK Extension H (15.0)
+  EXPECT_EQ(words("x\u1c89\u1c8a y"), (W{"x\u1c89\u1c8a", " y"}));  // Cyrillic TJE (16.0)
+  EXPECT_EQ(words("\U00010D40\U00010D41"), (W{"\U00010D40", "\U00010D41"}));  // Garay digits (16.0)
 }
 
 }  // namespace

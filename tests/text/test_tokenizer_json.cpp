@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "text/reference_unicode.h"
 #include "text/tokenizer.h"
 #include "text_test_util.h"
 
@@ -66,6 +67,48 @@ TEST(TokenizerJson, RejectsOtherModelsAndOptions) {
   j = tiny_tokenizer_json({});
   j["added_tokens"][0]["lstrip"] = true;
   EXPECT_TRUE(contains(load_error(j), "added_tokens[0].lstrip: expected false"));
+}
+
+// Classes that would use PCRE2's own Unicode tables, not the reference's,
+// are refused with their offset; \p{L}, \p{N}, \s and \S are rewritten.
+TEST(TokenizerJson, RefusesRegexClassesNotAlignedWithTheReference) {
+  for (const auto& [pattern, message] : std::vector<std::pair<std::string, std::string>>{
+           {"\\d+", "\\d at pattern offset 0 is not supported"},
+           {"a|\\w", "\\w at pattern offset 2"},
+           {"\\p{Lu}+", "\\p{Lu} at pattern offset 0"},
+           {"[[:alpha:]]", "[:alpha:] at pattern offset 1"},
+           {"[^\\S]", "\\S inside a class"},
+           {"[\\P{L}]", "\\P{L} at pattern offset 1"},
+           {"\\bx", "\\b at pattern offset 0"}}) {
+    json j = tiny_tokenizer_json({});
+    j["pre_tokenizer"]["pretokenizers"][0]["pattern"]["Regex"] = pattern;
+    EXPECT_TRUE(contains(load_error(j), message)) << pattern << ": " << load_error(j);
+  }
+  // Outside a class each becomes a class; inside, its items join the class.
+  const std::string space = align_pattern_with_reference("\\s");
+  const std::string letters = align_pattern_with_reference("\\p{L}");
+  const std::string numbers = align_pattern_with_reference("\\p{N}");
+  auto items = [](const std::string& cls) { return cls.substr(1, cls.size() - 2); };
+  EXPECT_EQ(space, "[\\x{9}-\\x{D}\\x{20}\\x{85}\\x{A0}\\x{1680}\\x{2000}-\\x{200A}\\x{2028}-\\x{2029}\\x{202F}\\x{205F}"
+                   "\\x{3000}]");  // White_Space: no U+180E
+  EXPECT_EQ(letters.rfind("[\\p{L}\\x{1C89}-\\x{1C8A}", 0), 0u) << letters;
+  EXPECT_EQ(numbers.rfind("[\\p{N}\\x{10D40}-\\x{10D49}", 0), 0u) << numbers;
+  EXPECT_EQ(align_pattern_with_reference("\\S"), "[^" + items(space) + "]");
+  EXPECT_EQ(align_pattern_with_reference("a\\pL+\\x{41}"), "a" + letters + "+\\x{41}");
+  EXPECT_EQ(align_pattern_with_reference("[^\\s\\p{N}]"), "[^" + items(space) + items(numbers) + "]");
+  EXPECT_EQ(align_pattern_with_reference("[\\]\\s]"), "[\\]" + items(space) + "]");  // an escaped ] stays in the class
+  EXPECT_EQ(align_pattern_with_reference("[]\\s]"), "[]" + items(space) + "]");      // so does a leading one
+}
+
+// The splitter runs the pattern with the newer letters only on text that
+// holds one; the screen must not miss any.
+TEST(TokenizerJson, ScreensForLettersNewerThanPcre2) {
+  EXPECT_FALSE(has_newer_letters("plain ascii, \u00dcn\u00efc\u00f6d\u00e9, \u4e2d\u6587, \ud55c\uad6d\uc5b4, \U0001f600"));
+  EXPECT_FALSE(has_newer_letters("\u1c88\u1c8b\ua7ca\ua7dd"));  // next to the new ones
+  EXPECT_TRUE(has_newer_letters("x\U00031350"));                 // CJK Extension H
+  EXPECT_TRUE(has_newer_letters("\u1c89"));                      // Cyrillic, 16.0
+  EXPECT_TRUE(has_newer_letters("ab\ua7dc"));
+  EXPECT_TRUE(has_newer_letters("1\U00010D40"));                 // a Garay digit
 }
 
 TEST(TokenizerJson, RejectsBadRegexAndBadJson) {

@@ -68,6 +68,20 @@ TEST(Nfc, ComposesAcrossTheAsciiBoundary) {
   EXPECT_EQ(nfc("only ascii\r\n"), "only ascii\r\n");
 }
 
+// Characters whose normalisation data is newer than the Rust tokenizers'
+// NFC (Unicode 9.0) stay as they are and block reordering and composition
+// across them, as there; utf8proc alone would change each of these.
+TEST(Nfc, CharactersNewerThanTheReferenceAreInert) {
+  EXPECT_EQ(nfc("x\u0c3c\u0334"), "x\u0c3c\u0334");      // TELUGU SIGN NUKTA (14.0, class 7) before a class-1 mark
+  EXPECT_EQ(nfc("\u0301\u0c3c"), "\u0301\u0c3c");          // nor moved before a class-230 one
+  EXPECT_EQ(nfc("\U00011938"), "\U00011938");              // DIVES AKURU VOWEL SIGN O (13.0) not decomposed
+  EXPECT_EQ(nfc("\U00011935\U00011930"), "\U00011935\U00011930");  // nor composed
+  EXPECT_EQ(nfc("e\u0c3c\u0301"), "e\u0c3c\u0301");        // no composition across it
+  EXPECT_EQ(nfc("e\u0301\u0c3c"), "\u00e9\u0c3c");         // but up to it
+  EXPECT_EQ(nfc_reference("e\u0301\u0c3c\u0334"), "\u00e9\u0c3c\u0334");
+  EXPECT_FALSE(nfc_may_change("\u0c3c\U00011938"));
+}
+
 // The fast path may only skip characters NFC cannot touch: check it against
 // utf8proc on the whole string for every code point, alone and between
 // characters it could compose or reorder with.
