@@ -54,6 +54,51 @@ TEST(CliTokenize, MalformedLineIsBadInputWithItsNumber) {
   EXPECT_NE(r.err.find("stdin line 1"), std::string::npos) << r.err;
 }
 
+// Lines with JSON escapes (decoded by the CLI's own fast path) give the ids
+// of the string a JSON parser reads; the input crosses the 1 MiB read
+// buffer, and one line is longer than it.
+TEST(CliTokenize, EscapedLinesEncodeLikeTheParsedString) {
+  const std::vector<std::string> lines = {
+      R"("line\nbreak\ttab \"quoted\" back\\slash \/ \b\f\r")", R"("\u00e9t\u00C9 caf\u0065\u0301")",
+      R"("\ud83d\ude00 \u4e2d\u6587 \u0000 <|im_start|>\u003c|im_end|>")", R"("plain text, no escapes")", R"("")",
+      " \"space around\" "};
+  std::string input, expected;
+  std::string long_line = "\"";
+  for (int i = 0; i < 200000; ++i) long_line += i % 7 == 0 ? "word\\n " : "word ";
+  std::vector<std::string> all;
+  for (int repeat = 0; repeat < 7000; ++repeat) all.insert(all.end(), lines.begin(), lines.end());
+  all.insert(all.begin() + 20000, long_line + "\"");
+  for (const auto& l : all) {
+    input += l + "\n";
+    expected += nlohmann::json(qwen3().encode(nlohmann::json::parse(l).get<std::string>())).dump() + "\n";
+  }
+  RunResult r = run(tokenize_command(), input);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, expected);
+}
+
+TEST(CliTokenize, BadEscapesAreBadInput) {
+  for (const char* line : {R"("lone \ud800 surrogate")", R"("bad \x escape")", R"("short \u12")", "\"tab\tinside\"",
+                           R"("unterminated \")"}) {
+    RunResult r = run(tokenize_command(), "\"ok\"\n" + std::string(line) + "\n");
+    EXPECT_EQ(r.exit_code, 2) << line;
+    EXPECT_NE(r.err.find("stdin line 2: not valid JSON"), std::string::npos) << line << ": " << r.err;
+    // The line before the bad one still comes out.
+    EXPECT_EQ(r.out, nlohmann::json(qwen3().encode("ok")).dump() + "\n") << line;
+  }
+}
+
+TEST(CliTokenize, DecodeReadsJsonArraysWithSpacing) {
+  RunResult r = run(tokenize_command(" --decode"), "[9707, 11 ,847 ]\n  [ ]\n[9707]  \n");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "\"Hello, my\"\n\"\"\n\"Hello\"\n");
+  for (const char* line : {"[01]", "[1,]", "[1] x", "[1 2]", "[1.5]", "[99999999999]"}) {
+    r = run(tokenize_command(" --decode"), std::string(line) + "\n");
+    EXPECT_EQ(r.exit_code, 2) << line;
+    EXPECT_NE(r.err.find("stdin line 1: "), std::string::npos) << line << ": " << r.err;
+  }
+}
+
 TEST(CliTokenize, InvalidUtf8NamesLineAndOffset) {
   RunResult r = run(tokenize_command(), "\"ok\"\n\"ab\xFF\"\n");
   EXPECT_EQ(r.exit_code, 2);
