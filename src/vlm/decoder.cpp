@@ -79,7 +79,7 @@ torch::Tensor TextAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   int64_t g = heads / kv_heads;
   k = k.unsqueeze(2).expand({b, kv_heads, g, t, head_dim}).reshape({b, heads, t, head_dim});
   v = v.unsqueeze(2).expand({b, kv_heads, g, t, head_dim}).reshape({b, heads, t, head_dim});
-  double scale = 1.0 / std::sqrt(static_cast<double>(head_dim));
+  double scale = std::pow(static_cast<double>(head_dim), -0.5);  // head_dim**-0.5, as transformers
   torch::Tensor out = mask.defined() ? compat::attention(q, k, v, mask, false, scale)
                                      : compat::attention(q, k, v, std::nullopt, true, scale);
   return o_proj(out.transpose(1, 2).reshape({b, t, heads * head_dim}));
@@ -120,14 +120,12 @@ TextModelImpl::TextModelImpl(const TextConfig& c, int64_t n_layers, const torch:
 torch::Tensor TextModelImpl::forward(const torch::Tensor& inputs_embeds, const torch::Tensor& position_ids,
                                      const torch::Tensor& attention_mask, const torch::Tensor& visual_mask,
                                      const std::vector<torch::Tensor>& deepstack,
-                                     std::vector<torch::Tensor>* layer_outputs) {
+                                     std::vector<torch::Tensor>* hidden_states) {
   TORCH_CHECK(inputs_embeds.dim() == 3 && inputs_embeds.size(2) == config.hidden_size,
               "inputs_embeds: expected [B, T, ", config.hidden_size, "], found ", inputs_embeds.sizes());
   int64_t b = inputs_embeds.size(0), t = inputs_embeds.size(1), d = config.hidden_size;
   TORCH_CHECK(position_ids.sizes() == torch::IntArrayRef({3, b, t}), "position_ids: expected [3, ", b, ", ", t,
               "], found ", position_ids.sizes());
-  TORCH_CHECK(deepstack.size() <= layers->size(), "DeepStack needs at least ", deepstack.size(),
-              " decoder layers, found ", layers->size());
   auto [cos, sin] = mrope_cos_sin(position_ids, inv_freq, slot_axes);
   cos = cos.to(inputs_embeds.scalar_type());
   sin = sin.to(inputs_embeds.scalar_type());
@@ -136,16 +134,22 @@ torch::Tensor TextModelImpl::forward(const torch::Tensor& inputs_embeds, const t
   torch::Tensor visual_index;  // [Nv] rows of the flattened [B·T, D] hidden states
   if (!deepstack.empty()) visual_index = visual_mask.reshape({-1}).nonzero().squeeze(1);
   auto h = inputs_embeds;
+  if (hidden_states) hidden_states->push_back(h);
   for (size_t i = 0; i < layers->size(); ++i) {
     h = layers[i]->as<DecoderLayer>()->forward(h, cos, sin, mask);
+    // transformers records a layer's output before the DeepStack addition.
+    if (hidden_states && i + 1 < layers->size()) hidden_states->push_back(h);
+    // Features beyond the kept layers are dropped, as transformers does
+    // with fewer layers than taps.
     if (i < deepstack.size()) {
       TORCH_CHECK(deepstack[i].size(0) == visual_index.size(0), "deepstack[", i, "]: expected ", visual_index.size(0),
                   " rows (visual tokens), found ", deepstack[i].size(0));
       h = h.reshape({b * t, d}).index_add(0, visual_index, deepstack[i].to(h.scalar_type())).view({b, t, d});
     }
-    if (layer_outputs) layer_outputs->push_back(h);
   }
-  return norm(h);
+  h = norm(h);
+  if (hidden_states) hidden_states->push_back(h);
+  return h;
 }
 
 }  // namespace sensvla::vlm

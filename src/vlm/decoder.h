@@ -79,13 +79,16 @@ struct TextModelImpl : torch::nn::Module {
   // inputs_embeds [B, T, D]; position_ids [3, B, T] int64; attention_mask
   // [B, T] bool (true = real token; right-padded) or undefined when no row is
   // padded; visual_mask [B, T] bool marking image tokens; deepstack[i]
-  // [Nv, D] added at those tokens (row-major over B, T) after layer i.
-  // Returns norm(h) after the last kept block [B, T, D]. When `layer_outputs`
-  // is given, it receives each block's output before the final norm.
+  // [Nv, D] added at those tokens (row-major over B, T) after layer i (taps
+  // beyond the kept layers are ignored, as in transformers).
+  // Returns norm(h) after the last kept block [B, T, D]. `hidden_states`,
+  // when given, receives transformers' output_hidden_states, n_layers + 1
+  // tensors [B, T, D]: the input embeddings, the output of each block but the
+  // last *before* its DeepStack addition, and the returned norm(h).
   torch::Tensor forward(const torch::Tensor& inputs_embeds, const torch::Tensor& position_ids,
                         const torch::Tensor& attention_mask, const torch::Tensor& visual_mask,
                         const std::vector<torch::Tensor>& deepstack,
-                        std::vector<torch::Tensor>* layer_outputs = nullptr);
+                        std::vector<torch::Tensor>* hidden_states = nullptr);
 
   TextConfig config;
   Embedding embed_tokens{nullptr};        // [vocab, D]

@@ -1,4 +1,6 @@
-// smart_resize, bicubic resize, normalisation and (un)patchify. The patch
+// smart_resize, bicubic resize, normalisation and (un)patchify, each the
+// operation transformers' default (torchvision) Qwen2VLImageProcessor runs,
+// so that pixel_values come out bit-identical. The patch
 // layout is the reference processor's: (gt, T, C, gh/m, m, p, gw/m, m, p)
 // permuted to (gt, gh/m, gw/m, m, m, C, T, p, p), so that one row holds one
 // patch as (C, T, py, px) and rows come in merge-block order.
@@ -15,13 +17,14 @@ namespace sensvla::vlm {
 
 std::pair<int64_t, int64_t> smart_resize(int64_t height, int64_t width, int64_t factor, int64_t min_pixels,
                                          int64_t max_pixels) {
-  if (height < factor || width < factor)
-    throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) +
-                    ": each side must be >= " + std::to_string(factor) + " pixels");
+  if (height < 1 || width < 1)
+    throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) + ": empty");
   double h = static_cast<double>(height), w = static_cast<double>(width), f = static_cast<double>(factor);
   if (std::max(h, w) / std::min(h, w) > 200)
     throw_bad_input("image " + std::to_string(width) + "x" + std::to_string(height) +
                     ": aspect ratio must be at most 200");
+  // A side below factor / 2 rounds to 0 here, like transformers': the area
+  // is then below min_pixels (> 0) and the image is scaled up below.
   // Python's round() rounds halves to even; nearbyint does the same in the
   // default rounding mode, std::round would not.
   std::fesetround(FE_TONEAREST);
@@ -64,27 +67,44 @@ torch::Tensor unpatchify(const torch::Tensor& pixel_values, const Grid& grid, co
   return x.reshape({tp, 3, gh * p, gw * p})[0].contiguous();
 }
 
+torch::Tensor resize_bicubic(const torch::Tensor& rgb, int64_t height, int64_t width) {
+  TORCH_CHECK(rgb.dim() == 3 && rgb.size(2) == 3 && rgb.scalar_type() == torch::kUInt8,
+              "resize_bicubic: expected uint8 [H, W, 3], found ", rgb.sizes());
+  if (rgb.size(0) == height && rgb.size(1) == width) return rgb;
+  namespace F = torch::nn::functional;
+  // torchvision's resize of a uint8 CPU image: LibTorch's native uint8
+  // antialiased bicubic kernel on the contiguous [1, 3, H, W] tensor (no
+  // float round trip, whose rounding differs).
+  auto x = rgb.permute({2, 0, 1}).contiguous().unsqueeze(0);
+  x = F::interpolate(x, F::InterpolateFuncOptions()
+                            .size(std::vector<int64_t>{height, width})
+                            .mode(torch::kBicubic)
+                            .align_corners(false)
+                            .antialias(true));
+  return x[0].permute({1, 2, 0});
+}
+
+torch::Tensor normalize_pixels(const torch::Tensor& rgb, const ImageConfig& c) {
+  // transformers' fused rescale + normalise: mean and std are scaled by
+  // 1 / rescale_factor in float32, then (x - mean') / std' in float32.
+  float inverse = static_cast<float>(1.0 / c.rescale_factor);
+  std::vector<float> mean(3), std(3);
+  for (size_t i = 0; i < 3; ++i) {
+    mean[i] = static_cast<float>(c.image_mean[i]) * inverse;
+    std[i] = static_cast<float>(c.image_std[i]) * inverse;
+  }
+  auto m = torch::tensor(mean, torch::kFloat32).view({3, 1, 1});
+  auto s = torch::tensor(std, torch::kFloat32).view({3, 1, 1});
+  return (rgb.permute({2, 0, 1}).to(torch::kFloat32) - m) / s;  // [3, H, W]
+}
+
 PreprocessedImage preprocess_image(const torch::Tensor& rgb, const ImageConfig& c, int64_t max_pixels) {
   if (rgb.dim() != 3 || rgb.size(2) != 3 || rgb.scalar_type() != torch::kUInt8)
     throw_bad_input("image: expected uint8 RGB [H, W, 3], found " + std::string(c10::toString(rgb.scalar_type())) +
                     " " + c10::str(rgb.sizes()));
   int64_t budget = max_pixels > 0 ? max_pixels : c.max_pixels;
   auto [h, w] = smart_resize(rgb.size(0), rgb.size(1), c.factor(), std::min(c.min_pixels, budget), budget);
-  auto x = rgb.permute({2, 0, 1}).to(torch::kFloat32).unsqueeze(0);  // [1, 3, H, W]
-  if (h != rgb.size(0) || w != rgb.size(1)) {
-    namespace F = torch::nn::functional;
-    // Antialiased bicubic, like PIL and torchvision's antialias=True; the
-    // reference resizes uint8 pixels, so round and clamp back to bytes.
-    x = F::interpolate(x, F::InterpolateFuncOptions()
-                              .size(std::vector<int64_t>{h, w})
-                              .mode(torch::kBicubic)
-                              .align_corners(false)
-                              .antialias(true));
-    x = x.round().clamp(0, 255);
-  }
-  auto mean = torch::tensor({c.image_mean[0], c.image_mean[1], c.image_mean[2]}, torch::kFloat32).view({3, 1, 1});
-  auto std = torch::tensor({c.image_std[0], c.image_std[1], c.image_std[2]}, torch::kFloat32).view({3, 1, 1});
-  auto normalised = (x[0] * c.rescale_factor - mean) / std;  // [3, H', W']
+  auto normalised = normalize_pixels(resize_bicubic(rgb, h, w), c);  // [3, H', W']
   return {patchify(normalised, c), Grid{1, h / c.patch_size, w / c.patch_size}};
 }
 

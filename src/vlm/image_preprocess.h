@@ -16,12 +16,22 @@
 
 namespace sensvla::vlm {
 
-// (h', w') as in the reference: each side rounded to a multiple of `factor`
-// (Python round, ties to even), then scaled down (floor) to fit max_pixels
-// or up (ceil) to reach min_pixels, keeping the aspect ratio. BadInput for a
-// side below `factor` or an aspect ratio above 200.
+// (h', w') as transformers' smart_resize: each side rounded to a multiple of
+// `factor` (Python round, ties to even; a side below factor / 2 rounds to 0),
+// then scaled down (floor, at least `factor`) to fit max_pixels or up (ceil)
+// to reach min_pixels, keeping the aspect ratio. Any side >= 1 is accepted;
+// BadInput for an aspect ratio above 200. (qwen-vl-utils' copy differs on
+// extreme shapes: it lifts each rounded side to `factor` before comparing
+// with min_pixels.)
 std::pair<int64_t, int64_t> smart_resize(int64_t height, int64_t width, int64_t factor, int64_t min_pixels,
                                          int64_t max_pixels);
+
+// Antialiased bicubic resize of uint8 RGB [H, W, 3] to [height, width, 3]
+// uint8, the kernel torchvision's resize runs on a uint8 CPU tensor; the
+// image itself when the size is unchanged.
+torch::Tensor resize_bicubic(const torch::Tensor& rgb, int64_t height, int64_t width);
+// uint8 [H, W, 3] -> float32 [3, H, W]: (x - mean / rescale) / (std / rescale).
+torch::Tensor normalize_pixels(const torch::Tensor& rgb, const ImageConfig& config);
 
 struct PreprocessedImage {
   torch::Tensor pixel_values;  // [gh·gw·gt, P] float32, merge-block order

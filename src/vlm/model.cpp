@@ -66,19 +66,30 @@ bool Qwen3VLImpl::owned_elsewhere(const std::string& name) {
 Qwen3VLImpl::Qwen3VLImpl(const Qwen3VLConfig& c, const Qwen3VLOptions& o) : config(c), options(o) {
   int64_t n = o.n_layers > 0 ? o.n_layers : c.text.num_hidden_layers;
   int64_t taps = static_cast<int64_t>(c.vision.deepstack_visual_indexes.size());
-  if (n > c.text.num_hidden_layers || n < taps)
-    throw_bad_input("vlm.n_layers: expected " + std::to_string(taps) + ".." + std::to_string(c.text.num_hidden_layers) +
-                    " (DeepStack feeds the first " + std::to_string(taps) + " blocks), found " + std::to_string(n));
+  int64_t least = o.partial_deepstack ? 1 : taps;
+  if (n > c.text.num_hidden_layers || n < least)
+    throw_bad_input("vlm.n_layers: expected " + std::to_string(least) + ".." +
+                    std::to_string(c.text.num_hidden_layers) + " (DeepStack feeds the first " + std::to_string(taps) +
+                    " blocks), found " + std::to_string(n));
   auto opts = torch::TensorOptions().dtype(o.dtype).device(o.device);
   model = register_module("model", std::make_shared<torch::nn::Module>());
   visual = model->register_module("visual", VisionModel(c.vision, opts));
+  visual->exact_patch_embed = o.exact_patch_embed;
   language_model = model->register_module("language_model", TextModel(c.text, n, opts));
+  if (o.lm_head && !c.tie_word_embeddings)
+    lm_head = register_module("lm_head", Linear(c.text.hidden_size, c.text.vocab_size, false, opts));
   if (o.state_mlp_hidden > 0)
     state_mlp =
         register_module("state_mlp", StateMlp(kStateDim, o.state_mlp_hidden, c.text.hidden_size, o.device, o.seed));
 }
 
-BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, std::vector<torch::Tensor>* layer_outputs) {
+torch::Tensor Qwen3VLImpl::logits(const torch::Tensor& hidden) {
+  TORCH_CHECK(options.lm_head, "Qwen3VL::logits: the model was loaded without its output head (options.lm_head)");
+  // Tied: lm_head is embed_tokens (transformers' _tied_weights_keys).
+  return torch::linear(hidden, lm_head ? lm_head->weight : language_model->embed_tokens->weight);
+}
+
+BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, ForwardTrace* trace) {
   const int64_t b = static_cast<int64_t>(in.ids.size()), d = config.text.hidden_size;
   const int64_t image_token = config.image_token_id, merge = config.vision.spatial_merge_size;
   TORCH_CHECK(b >= 1, "BackboneInput: no samples");
@@ -119,6 +130,10 @@ BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, std::vector<torch::
     auto vision = in.vision ? *in.vision : visual(in.pixel_values, in.grids);
     auto rows = out.image_mask.reshape({-1}).nonzero().squeeze(1);
     embeds = embeds.index_copy(0, rows, vision.embeds.to(embeds.scalar_type()));
+    if (trace) {
+      trace->image_embeds = vision.embeds;
+      trace->deepstack = vision.deepstack;
+    }
     deepstack = std::move(vision.deepstack);
   }
   if (with_state) {
@@ -129,7 +144,7 @@ BackboneOutput Qwen3VLImpl::forward(const BackboneInput& in, std::vector<torch::
   }
   bool padded = std::any_of(out.layout.begin(), out.layout.end(), [&](const TokenLayout& l) { return l.length < t; });
   out.hidden = language_model(embeds.view({b, t, d}), out.position_ids, padded ? out.mask : torch::Tensor(),
-                              out.image_mask, deepstack, layer_outputs);
+                              out.image_mask, deepstack, trace ? &trace->hidden_states : nullptr);
   return out;
 }
 
@@ -139,8 +154,8 @@ LoadedQwen3VL load_qwen3vl(const std::string& dir, const Qwen3VLOptions& options
   LoadedQwen3VL loaded;
   loaded.model = Qwen3VL(config, options);
   int64_t n = loaded.model->n_layers();
-  loaded.report = load_weights(*loaded.model, ckpt, qwen3vl_weight_table(config, n), n, options.dtype, options.device,
-                               &Qwen3VLImpl::owned_elsewhere);
+  loaded.report = load_weights(*loaded.model, ckpt, qwen3vl_weight_table(config, n, options.lm_head), n,
+                               options.dtype, options.device, &Qwen3VLImpl::owned_elsewhere);
   if (!loaded.report.unused.empty()) {
     std::string list;
     for (size_t i = 0; i < loaded.report.unused.size() && i < 8; ++i) list += (i ? ", " : "") + loaded.report.unused[i];

@@ -45,6 +45,16 @@ struct Qwen3VLOptions {
   torch::Device device = torch::kCPU;
   int64_t state_mlp_hidden = 512;  // 0 = no state MLP
   uint64_t seed = 0;               // state MLP initialisation
+  // Load the output head for logits(): lm_head.weight when untied (151936 x D
+  // more bytes), embed_tokens when tied. The policy never needs it.
+  bool lm_head = false;
+  // Accept n_layers below the number of DeepStack taps; the features of the
+  // missing layers are dropped, as transformers does with num_hidden_layers
+  // = n. The policy keeps every tap (vlm.n_layers >= 3).
+  bool partial_deepstack = false;
+  // Patch embedding as transformers' Conv3d (VisionModelImpl::exact_patch_embed):
+  // bit-identical to it in bf16 on CPU, slower than the linear map.
+  bool exact_patch_embed = false;
 };
 Qwen3VLOptions options_from_config(const VlmConfig& config);
 
@@ -67,6 +77,17 @@ struct TokenLayout {
   int64_t length = 0;         // real tokens (the rest of the row is padding)
 };
 
+// What transformers returns beside the last hidden state, for parity checks
+// (`sensvla vlm forward`) and probing.
+struct ForwardTrace {
+  // output_hidden_states: n_layers + 1 tensors [B, T, D], the input
+  // embeddings, each block's output but the last before its DeepStack
+  // addition, and the final norm's output (= BackboneOutput::hidden).
+  std::vector<torch::Tensor> hidden_states;
+  torch::Tensor image_embeds;            // [M, D] final merger, all views in order (undefined without views)
+  std::vector<torch::Tensor> deepstack;  // per tap [M, D], the DeepStack mergers' outputs
+};
+
 struct BackboneOutput {
   torch::Tensor hidden;        // C_vlm [B, T, D], model dtype
   torch::Tensor mask;          // [B, T] bool: true = real token
@@ -77,9 +98,10 @@ struct BackboneOutput {
 
 struct Qwen3VLImpl : torch::nn::Module {
   Qwen3VLImpl(const Qwen3VLConfig& config, const Qwen3VLOptions& options);
-  // `layer_outputs`, when given, receives every kept block's output (before
-  // the final norm), for tests and probing.
-  BackboneOutput forward(const BackboneInput& input, std::vector<torch::Tensor>* layer_outputs = nullptr);
+  // `trace`, when given, receives the intermediate tensors (ForwardTrace).
+  BackboneOutput forward(const BackboneInput& input, ForwardTrace* trace = nullptr);
+  // hidden [..., D] -> logits [..., V]; needs options.lm_head.
+  torch::Tensor logits(const torch::Tensor& hidden);
 
   int64_t n_layers() const { return static_cast<int64_t>(language_model->layers->size()); }
   // Parameters that are not loaded from the checkpoint: adapters, state MLP.
@@ -91,6 +113,7 @@ struct Qwen3VLImpl : torch::nn::Module {
   VisionModel visual{nullptr};
   TextModel language_model{nullptr};
   StateMlp state_mlp{nullptr};
+  Linear lm_head{nullptr};  // [V, D], only for an untied checkpoint loaded with options.lm_head
 };
 TORCH_MODULE(Qwen3VL);
 

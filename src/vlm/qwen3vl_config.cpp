@@ -5,6 +5,7 @@
 #include "vlm/qwen3vl_config.h"
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
@@ -111,19 +112,33 @@ VisionConfig parse_vision(const Section& s) {
   v.num_position_embeddings = s.integer("num_position_embeddings");
   v.deepstack_visual_indexes = s.integers("deepstack_visual_indexes");
   v.hidden_act = s.string("hidden_act");
+  // transformers 5 writes {"rope_type": "axial", "rope_theta": 10000.0}; older configs have neither.
+  if (s.has("rope_parameters")) {
+    Section rope = s.sub("rope_parameters");
+    if (rope.has("rope_theta")) v.rope_theta = rope.number("rope_theta");
+  } else if (s.has("rope_theta")) {
+    v.rope_theta = s.number("rope_theta");
+  }
   return v;
 }
 
 ImageConfig parse_image(const Section& s) {
   ImageConfig c;
-  if (s.has("size")) {
+  // As Qwen2VLImageProcessor.__init__: "size" first, then the older
+  // min_pixels / max_pixels keys override it when present.
+  bool old_keys = s.has("min_pixels") && s.has("max_pixels");
+  if (s.has("size") || !old_keys) {
     Section size = s.sub("size");
     c.min_pixels = size.integer("shortest_edge");
     c.max_pixels = size.integer("longest_edge");
-  } else {
-    c.min_pixels = s.integer("min_pixels");
-    c.max_pixels = s.integer("max_pixels");
   }
+  if (s.has("min_pixels")) c.min_pixels = s.integer("min_pixels");
+  if (s.has("max_pixels")) c.max_pixels = s.integer("max_pixels");
+  // 3 = PIL.Image.BICUBIC, the class default; the only filter implemented.
+  if (s.has("resample") && s.integer("resample") != 3)
+    throw_bad_input(s.where("resample") + ": only 3 (bicubic) is supported, found " + s.at("resample").dump());
+  for (const char* flag : {"do_resize", "do_rescale", "do_normalize", "do_convert_rgb"})
+    if (s.has(flag) && !s.boolean(flag)) throw_bad_input(s.where(flag) + ": only true is supported");
   c.patch_size = s.integer("patch_size");
   c.temporal_patch_size = s.integer("temporal_patch_size");
   c.merge_size = s.integer("merge_size");
@@ -190,6 +205,7 @@ void Qwen3VLConfig::validate(const std::string& source) const {
   int64_t side = vision.pos_side();
   check(side * side == vision.num_position_embeddings && side >= 2, vc + "num_position_embeddings",
         "expected a square >= 4, found " + std::to_string(vision.num_position_embeddings));
+  check(vision.rope_theta > 0, vc + "rope_parameters.rope_theta", "expected > 0");
   check(vision.hidden_act == "gelu_pytorch_tanh" || vision.hidden_act == "gelu", vc + "hidden_act",
         "expected \"gelu_pytorch_tanh\" or \"gelu\", found \"" + vision.hidden_act + "\"");
   int64_t previous = -1;
@@ -209,9 +225,9 @@ void Qwen3VLConfig::validate(const std::string& source) const {
 }
 
 Qwen3VLConfig parse_qwen3vl_config(const std::string& config_json, const std::string& preprocessor_json,
-                                   const std::string& source) {
+                                   const std::string& source, const std::string& image_file) {
   json cj = parse_json(config_json, source + "/config.json");
-  json pj = parse_json(preprocessor_json, source + "/preprocessor_config.json");
+  json pj = parse_json(preprocessor_json, source + "/" + image_file);
   Section top{cj, source + "/config.json", ""};
   Qwen3VLConfig c;
   if (top.has("architectures")) {
@@ -222,12 +238,10 @@ Qwen3VLConfig parse_qwen3vl_config(const std::string& config_json, const std::st
   Section text = top.sub("text_config");
   c.text = parse_text(text);
   c.vision = parse_vision(top.sub("vision_config"));
-  c.image = parse_image(Section{pj, source + "/preprocessor_config.json", ""});
-  // Tying is a top-level key in Hugging Face configs; some copy it into text_config.
-  if (top.has("tie_word_embeddings"))
-    c.tie_word_embeddings = top.boolean("tie_word_embeddings");
-  else if (text.has("tie_word_embeddings"))
-    c.tie_word_embeddings = text.boolean("tie_word_embeddings");
+  c.image = parse_image(Section{pj, source + "/" + image_file, ""});
+  // Tying is the top-level key (Qwen3VLConfig's, default false); transformers
+  // ignores a copy in text_config, and so do we.
+  c.tie_word_embeddings = top.has("tie_word_embeddings") && top.boolean("tie_word_embeddings");
   for (const char* key : {"torch_dtype", "dtype"}) {
     if (top.has(key))
       c.torch_dtype = top.string(key);
@@ -243,6 +257,17 @@ Qwen3VLConfig parse_qwen3vl_config(const std::string& config_json, const std::st
 }
 
 Qwen3VLConfig load_qwen3vl_config(const std::string& dir) {
+  // transformers' order: a nested "image_processor" in processor_config.json
+  // (what save_pretrained writes since 5.0), else preprocessor_config.json.
+  const std::string nested = dir + "/processor_config.json";
+  if (std::filesystem::is_regular_file(nested)) {
+    json pj = parse_json(read_file(nested), nested);
+    if (pj.contains("image_processor")) {
+      if (!pj.at("image_processor").is_object()) throw_bad_input(nested + ": image_processor: expected an object");
+      return parse_qwen3vl_config(read_file(dir + "/config.json"), pj.at("image_processor").dump(), dir,
+                                  "processor_config.json: image_processor");
+    }
+  }
   return parse_qwen3vl_config(read_file(dir + "/config.json"), read_file(dir + "/preprocessor_config.json"), dir);
 }
 
@@ -266,7 +291,7 @@ std::string qwen3vl_config_json(const Qwen3VLConfig& c) {
        {{"rope_type", "default"}, {"mrope_interleaved", t.mrope_interleaved}, {"mrope_section", t.mrope_section}}},
       {"tie_word_embeddings", c.tie_word_embeddings},
       {"dtype", c.torch_dtype}};
-  json vision = {{"model_type", "qwen3_vl"},
+  json vision = {{"model_type", "qwen3_vl_vision"},
                  {"depth", v.depth},
                  {"hidden_size", v.hidden_size},
                  {"num_heads", v.num_heads},
@@ -278,7 +303,8 @@ std::string qwen3vl_config_json(const Qwen3VLConfig& c) {
                  {"out_hidden_size", v.out_hidden_size},
                  {"num_position_embeddings", v.num_position_embeddings},
                  {"deepstack_visual_indexes", v.deepstack_visual_indexes},
-                 {"hidden_act", v.hidden_act}};
+                 {"hidden_act", v.hidden_act},
+                 {"rope_parameters", {{"rope_type", "axial"}, {"rope_theta", v.rope_theta}}}};
   json top = {{"architectures", {"Qwen3VLForConditionalGeneration"}},
               {"model_type", "qwen3_vl"},
               {"text_config", text},

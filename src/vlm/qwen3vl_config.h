@@ -44,6 +44,7 @@ struct VisionConfig {
   int64_t num_position_embeddings = 0;            // a square table, side sqrt(n)
   std::vector<int64_t> deepstack_visual_indexes;  // ViT blocks tapped for DeepStack
   std::string hidden_act;                         // block MLP: gelu_pytorch_tanh or gelu
+  double rope_theta = 10000;                      // 2-D rotary base: rope_parameters.rope_theta, else 10000
 
   int64_t patch_dim() const { return in_channels * temporal_patch_size * patch_size * patch_size; }
   int64_t head_dim() const { return hidden_size / num_heads; }
@@ -51,10 +52,14 @@ struct VisionConfig {
   int64_t pos_side() const;  // sqrt(num_position_embeddings)
 };
 
-// preprocessor_config.json (Qwen2VLImageProcessor and its fast twin).
+// The image processor's config (Qwen2VLImageProcessor, both backends): the
+// "image_processor" object of processor_config.json (what transformers 5
+// saves) or, without one, preprocessor_config.json (the hub layout), in
+// transformers' order of preference. Resampling is bicubic; the do_* flags
+// must be true (or absent): nothing else is implemented.
 struct ImageConfig {
-  int64_t min_pixels = 0;  // "size.shortest_edge" (new) or "min_pixels" (old): an area, not a side
-  int64_t max_pixels = 0;  // "size.longest_edge" or "max_pixels"
+  int64_t min_pixels = 0;  // "size.shortest_edge", overridden by "min_pixels" when present: an area, not a side
+  int64_t max_pixels = 0;  // "size.longest_edge", overridden by "max_pixels"
   int64_t patch_size = 0;
   int64_t temporal_patch_size = 0;
   int64_t merge_size = 0;
@@ -69,7 +74,9 @@ struct Qwen3VLConfig {
   TextConfig text;
   VisionConfig vision;
   ImageConfig image;
-  bool tie_word_embeddings = true;
+  // Top-level key only, false when absent: what transformers reads (a
+  // text_config copy of the key is ignored there too).
+  bool tie_word_embeddings = false;
   std::string torch_dtype = "bfloat16";  // as stored; informational
   int64_t image_token_id = 151655;
   int64_t video_token_id = 151656;
@@ -79,11 +86,14 @@ struct Qwen3VLConfig {
   void validate(const std::string& source) const;  // BadInput naming the key
 };
 
-// `source` names the files in messages. Accepts `rope_scaling` (older) and
+// `source` names the directory in messages, `image_file` the file the image
+// processor's JSON object came from. Accepts `rope_scaling` (older) and
 // `rope_parameters` (newer, with rope_theta inside) spellings.
 Qwen3VLConfig parse_qwen3vl_config(const std::string& config_json, const std::string& preprocessor_json,
-                                   const std::string& source);
-// Reads DIR/config.json and DIR/preprocessor_config.json.
+                                   const std::string& source,
+                                   const std::string& image_file = "preprocessor_config.json");
+// Reads DIR/config.json and the image processor config: DIR/processor_config.json's
+// "image_processor" when that file has one, else DIR/preprocessor_config.json.
 Qwen3VLConfig load_qwen3vl_config(const std::string& dir);
 
 // The Hugging Face files for a config (what random checkpoints write).

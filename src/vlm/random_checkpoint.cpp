@@ -84,6 +84,7 @@ Qwen3VLConfig tiny_qwen3vl_config(int64_t text_layers) {
   c.image.merge_size = 2;
   c.image.image_mean = {0.5, 0.5, 0.5};
   c.image.image_std = {0.5, 0.5, 0.5};
+  c.tie_word_embeddings = true;  // as Qwen3-VL-2B
   c.torch_dtype = "float32";
   c.validate("tiny preset");
   return c;
@@ -119,6 +120,7 @@ Qwen3VLConfig qwen3vl_2b_config() {
   c.image.merge_size = 2;
   c.image.image_mean = {0.5, 0.5, 0.5};
   c.image.image_std = {0.5, 0.5, 0.5};
+  c.tie_word_embeddings = true;
   c.torch_dtype = "bfloat16";
   c.validate("2b preset");
   return c;

@@ -33,25 +33,34 @@ torch::Tensor to_merge_order(const torch::Tensor& x, int64_t h, int64_t w, int64
 torch::Tensor interpolate_pos_embed(const torch::Tensor& table, const std::vector<Grid>& grids, int64_t merge) {
   int64_t side = std::llround(std::sqrt(static_cast<double>(table.size(0))));
   TORCH_CHECK(side * side == table.size(0), "pos_embed: expected a square table, found ", table.size(0), " rows");
-  auto f32 = torch::TensorOptions().dtype(torch::kFloat32).device(table.device());
-  std::vector<torch::Tensor> parts;
+  // Bilinear with align_corners: the source coordinate of patch row r of h is
+  // r (S - 1) / max(h - 1, 1), computed in float32 as transformers does
+  // (closed form, not linspace, whose rounding differs in the last bit).
+  auto axis = [&](int64_t n) {  // -> taps [n, 2] int64, weights [n, 2] float32
+    auto src = torch::arange(n, torch::kInt64).to(torch::kFloat32) * static_cast<double>(side - 1) /
+               static_cast<double>(std::max<int64_t>(n - 1, 1));
+    auto floor = src.floor();
+    auto offsets = torch::arange(0, 2, torch::kInt64);
+    auto taps = (floor.to(torch::kInt64).unsqueeze(1) + offsets).clamp(0, side - 1);
+    auto distance = (src.unsqueeze(1) - floor.unsqueeze(1) - offsets).abs();
+    return std::pair{taps, (1 - distance).clamp_min(0)};
+  };
+  std::vector<torch::Tensor> index_parts, weight_parts;
   for (const auto& g : grids) {
     check_grid(g, merge);
-    auto hi = torch::linspace(0, static_cast<double>(side - 1), g[1], f32);
-    auto wi = torch::linspace(0, static_cast<double>(side - 1), g[2], f32);
-    auto hf = hi.to(torch::kInt64), wf = wi.to(torch::kInt64);  // floor: values are >= 0
-    auto hc = (hf + 1).clamp_max(side - 1), wc = (wf + 1).clamp_max(side - 1);
-    auto dh = (hi - hf).unsqueeze(1), dw = (wi - wf).unsqueeze(0);  // [h, 1], [1, w]
-    auto corner = [&](const torch::Tensor& r, const torch::Tensor& c, const torch::Tensor& weight) {
-      auto rows = table.index_select(0, (r.unsqueeze(1) * side + c.unsqueeze(0)).reshape({-1}));
-      return rows.view({g[1], g[2], -1}) * weight.to(table.scalar_type()).unsqueeze(-1);
-    };
-    // Summed in the order (floor, floor), (floor, ceil), (ceil, floor), (ceil, ceil).
-    auto emb = corner(hf, wf, (1 - dh) * (1 - dw)) + corner(hf, wc, (1 - dh) * dw) + corner(hc, wf, dh * (1 - dw)) +
-               corner(hc, wc, dh * dw);  // [h, w, Dv]
-    parts.push_back(to_merge_order(emb, g[1], g[2], merge).repeat({g[0], 1}));
+    auto [ht, hw] = axis(g[1]);
+    auto [wt, ww] = axis(g[2]);
+    // The four corners (floor, floor), (floor, ceil), (ceil, floor), (ceil, ceil): [h, w, 4].
+    auto index = (ht.view({g[1], 1, 2, 1}) * side + wt.view({1, g[2], 1, 2})).reshape({g[1], g[2], 4});
+    auto weight = (hw.view({g[1], 1, 2, 1}) * ww.view({1, g[2], 1, 2})).reshape({g[1], g[2], 4});
+    index_parts.push_back(to_merge_order(index, g[1], g[2], merge).repeat({g[0], 1}));
+    weight_parts.push_back(to_merge_order(weight, g[1], g[2], merge).repeat({g[0], 1}));
   }
-  return torch::cat(parts, 0);
+  auto index = torch::cat(index_parts, 0).to(table.device());    // [N, 4]
+  auto weight = torch::cat(weight_parts, 0).to(table.device());  // [N, 4] float32
+  // Gathered rows times float32 weights: summed in float32 whatever the table's
+  // dtype, cast back by the caller.
+  return (torch::embedding(table, index) * weight.unsqueeze(-1)).sum(1);  // [N, Dv] float32
 }
 
 torch::Tensor patch_coordinates(const std::vector<Grid>& grids, int64_t merge) {
@@ -67,9 +76,9 @@ torch::Tensor patch_coordinates(const std::vector<Grid>& grids, int64_t merge) {
 }
 
 std::pair<torch::Tensor, torch::Tensor> vision_rotary(const std::vector<Grid>& grids, int64_t merge, int64_t head_dim,
-                                                      const torch::Device& device) {
+                                                      const torch::Device& device, double theta) {
   int64_t dim = head_dim / 2;  // half the head rotates with the row, half with the column
-  auto inv_freq = 1.0 / torch::pow(10000.0, torch::arange(0, dim, 2, torch::kInt64).to(torch::kFloat32) / dim);
+  auto inv_freq = 1.0 / torch::pow(theta, torch::arange(0, dim, 2, torch::kInt64).to(torch::kFloat32) / dim);
   auto coords = patch_coordinates(grids, merge).to(torch::kFloat32);                 // [N, 2]
   auto emb = (coords.unsqueeze(-1) * inv_freq.view({1, 1, -1})).reshape({-1, dim});  // [N, Dhv/2]: rows | cols
   emb = torch::cat({emb, emb}, -1).to(device);                                       // [N, Dhv]
@@ -92,7 +101,7 @@ torch::Tensor VisionAttentionImpl::forward(const torch::Tensor& x, const torch::
     return (f * c + rotate_half(f) * s).to(x.scalar_type());
   };
   auto q = rotate(parts[0]), k = rotate(parts[1]), v = parts[2];
-  double scale = 1.0 / std::sqrt(static_cast<double>(dh));
+  double scale = std::pow(static_cast<double>(dh), -0.5);  // head_dim**-0.5, as transformers
   bool equal = std::all_of(frames.begin(), frames.end(), [&](int64_t f) { return f == frames[0]; });
   torch::Tensor out;
   if (equal) {  // one batched call: [F, Hv, L, Dhv]
@@ -163,6 +172,15 @@ VisionModelImpl::VisionModelImpl(const VisionConfig& c, const torch::TensorOptio
     deepstack_merger_list->push_back(PatchMerger(c, true, o));
 }
 
+torch::Tensor VisionModelImpl::embed_patches(const torch::Tensor& pixels) {
+  if (!exact_patch_embed) return patch_proj(pixels);
+  // transformers' Conv3d with kernel = stride = one patch: the same sums,
+  // accumulated in the convolution's order.
+  const auto& w = patch_proj->weight;  // [Dv, C, T, p, p]
+  auto x = pixels.view({-1, w.size(1), w.size(2), w.size(3), w.size(4)});
+  return torch::conv3d(x, w, patch_proj->bias, {w.size(2), w.size(3), w.size(4)}).view({-1, w.size(0)});
+}
+
 VisionOutput VisionModelImpl::forward(const torch::Tensor& pixel_values, const std::vector<Grid>& grids) {
   int64_t m = config.spatial_merge_size, total = 0;
   std::vector<int64_t> frames;
@@ -175,9 +193,9 @@ VisionOutput VisionModelImpl::forward(const torch::Tensor& pixel_values, const s
               "pixel_values: expected [", total, ", ", config.patch_dim(), "] for the given grids, found ",
               pixel_values.sizes());
   auto dtype = patch_proj->weight.scalar_type();
-  auto x = patch_proj(pixel_values.to(patch_proj->weight.device(), dtype));  // [N, Dv]
-  x = x + interpolate_pos_embed(pos_embed->weight, grids, m);
-  auto [cos, sin] = vision_rotary(grids, m, config.head_dim(), x.device());
+  auto x = embed_patches(pixel_values.to(patch_proj->weight.device(), dtype));  // [N, Dv]
+  x = x + interpolate_pos_embed(pos_embed->weight, grids, m).to(dtype);
+  auto [cos, sin] = vision_rotary(grids, m, config.head_dim(), x.device(), config.rope_theta);
 
   VisionOutput out;
   size_t tap = 0;

@@ -29,16 +29,17 @@ namespace sensvla::vlm {
 using Grid = std::array<int64_t, 3>;  // (t, h, w) in patches
 
 // Position embedding for each patch of every grid, in merge-block order:
-// bilinear between the four table rows around (linspace(0, S-1, h)[r],
-// linspace(0, S-1, w)[c]) with S = table side. table [S², Dv] -> [N, Dv].
+// bilinear between the four table rows around (r (S-1) / (h-1), c (S-1) / (w-1))
+// with S = table side (align_corners). table [S², Dv] (any float dtype) ->
+// [N, Dv] float32 (weights and sum in float32, as transformers).
 torch::Tensor interpolate_pos_embed(const torch::Tensor& table, const std::vector<Grid>& grids, int64_t merge);
 // Full-resolution (row, col) of each patch in merge-block order, [N, 2] int64.
 torch::Tensor patch_coordinates(const std::vector<Grid>& grids, int64_t merge);
 // 2-D rotary angles: cat(row·inv_freq, col·inv_freq) with
-// inv_freq = 10000^(-arange(0, Dhv/2, 2) / (Dhv/2)), then cat(emb, emb).
+// inv_freq = theta^(-arange(0, Dhv/2, 2) / (Dhv/2)), then cat(emb, emb).
 // Returns (cos, sin) each [N, Dhv] float32.
 std::pair<torch::Tensor, torch::Tensor> vision_rotary(const std::vector<Grid>& grids, int64_t merge, int64_t head_dim,
-                                                      const torch::Device& device);
+                                                      const torch::Device& device, double theta = 10000);
 
 struct VisionAttentionImpl : torch::nn::Module {
   VisionAttentionImpl(const VisionConfig& c, const torch::TensorOptions& options);
@@ -93,8 +94,15 @@ struct VisionModelImpl : torch::nn::Module {
   VisionModelImpl(const VisionConfig& c, const torch::TensorOptions& options);
   // pixel_values [N, P] (any float dtype), one grid per image.
   VisionOutput forward(const torch::Tensor& pixel_values, const std::vector<Grid>& grids);
+  // pixels [N, P] in the weight's dtype -> [N, Dv]: the linear map (fast path),
+  // or with exact_patch_embed the Conv3d transformers runs (the reference).
+  torch::Tensor embed_patches(const torch::Tensor& pixels);
 
   VisionConfig config;
+  // The Conv3d instead of the equivalent linear map: identical sums, added in
+  // another order, so in bf16 about 1 output in 4000 differs by one rounding
+  // step and LayerNorm spreads it. About 3x slower on CPU: for parity dumps.
+  bool exact_patch_embed = false;
   std::shared_ptr<torch::nn::Module> patch_embed;  // holds proj.weight [Dv, 3, 2, 16, 16], proj.bias [Dv]
   Linear patch_proj{nullptr};                      // = patch_embed.proj, the Conv3d as a linear map
   Embedding pos_embed{nullptr};                    // [S², Dv]

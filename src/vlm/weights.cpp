@@ -50,7 +50,7 @@ void add_vision(std::vector<WeightEntry>& t, const VisionConfig& v) {
     add_merger(t, kVision + "deepstack_merger_list." + std::to_string(k) + ".", v, true);
 }
 
-void add_text(std::vector<WeightEntry>& t, const TextConfig& c, int64_t n_layers) {
+void add_text(std::vector<WeightEntry>& t, const TextConfig& c, int64_t n_layers, bool tied, bool lm_head) {
   int64_t d = c.hidden_size, q = c.num_attention_heads * c.head_dim, kv = c.num_key_value_heads * c.head_dim;
   t.push_back({kText + "embed_tokens.weight", {c.vocab_size, d}});
   for (int64_t l = 0; l < n_layers; ++l) {
@@ -68,10 +68,13 @@ void add_text(std::vector<WeightEntry>& t, const TextConfig& c, int64_t n_layers
     t.push_back({p + "mlp.down_proj.weight", {d, c.intermediate_size}});
   }
   t.push_back({kText + "norm.weight", {d}});
-  // Tied: lm_head falls back to embed_tokens, so it is usually not stored.
-  // The backbone returns hidden states and never applies it; when present
-  // its shape is still checked, its bytes are never read.
-  t.push_back({"lm_head.weight", {c.vocab_size, d}, /*optional=*/true, /*load=*/false});
+  // Tied (tie_word_embeddings): lm_head falls back to embed_tokens and is
+  // usually not stored; a stored copy is ignored, as transformers ties it.
+  // Untied: lm_head.weight is required and loaded only for logits (the
+  // backbone returns hidden states); otherwise its shape is still checked
+  // and its bytes never read.
+  bool own = lm_head && !tied;
+  t.push_back({"lm_head.weight", {c.vocab_size, d}, /*optional=*/!own, /*load=*/own});
 }
 
 bool is_float(DType d) { return d == DType::F32 || d == DType::F16 || d == DType::BF16; }
@@ -84,10 +87,10 @@ std::string shape_string(const std::vector<int64_t>& shape) {
   return s + "]";
 }
 
-std::vector<WeightEntry> qwen3vl_weight_table(const Qwen3VLConfig& config, int64_t n_layers) {
+std::vector<WeightEntry> qwen3vl_weight_table(const Qwen3VLConfig& config, int64_t n_layers, bool lm_head) {
   std::vector<WeightEntry> table;
   add_vision(table, config.vision);
-  add_text(table, config.text, n_layers);
+  add_text(table, config.text, n_layers, config.tie_word_embeddings, lm_head);
   return table;
 }
 

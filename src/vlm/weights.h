@@ -29,8 +29,9 @@ struct WeightEntry {
   bool load = true;       // false: checked if present, never materialised
 };
 
-// Vision tower, decoder blocks 0 .. n_layers - 1, final norm, embeddings.
-std::vector<WeightEntry> qwen3vl_weight_table(const Qwen3VLConfig& config, int64_t n_layers);
+// Vision tower, decoder blocks 0 .. n_layers - 1, final norm, embeddings;
+// with `lm_head`, an untied checkpoint's lm_head.weight is required and loaded.
+std::vector<WeightEntry> qwen3vl_weight_table(const Qwen3VLConfig& config, int64_t n_layers, bool lm_head = false);
 
 // True for "model.language_model.layers.{i}.*" with i >= n_layers.
 bool is_dropped_layer(const std::string& name, int64_t n_layers);

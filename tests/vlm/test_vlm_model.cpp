@@ -84,10 +84,15 @@ TEST(VlmModel, TruncatedEqualsFirstLayersOfFullModel) {
   EXPECT_TRUE(cut.report.unused.empty());
   auto in = sample_input(full->config, {{64, 64}, {96, 64}}, 6, 2);
   torch::NoGradGuard no_grad;
-  std::vector<torch::Tensor> layers;
-  auto reference = full->forward(in, &layers);
-  ASSERT_EQ(layers.size(), 4u);
-  auto expected = full->language_model->norm(layers[2]);
+  ForwardTrace trace;
+  auto reference = full->forward(in, &trace);
+  // Embeddings, blocks 0-2 (each before its DeepStack addition), the final norm.
+  ASSERT_EQ(trace.hidden_states.size(), 5u);
+  EXPECT_TRUE(torch::equal(trace.hidden_states[4], reference.hidden));
+  auto h = trace.hidden_states[3].clone();  // block 2's output, plus its DeepStack feature:
+  auto rows = reference.image_mask.reshape({-1}).nonzero().squeeze(1);
+  h.view({-1, h.size(2)}).index_add_(0, rows, trace.deepstack[2]);
+  auto expected = full->language_model->norm(h);
   auto got = cut.model->forward(in).hidden;
   EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-5));
   EXPECT_FALSE(torch::allclose(got, reference.hidden, 1e-3, 1e-3));  // block 3 does change things

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -56,6 +57,53 @@ TEST(VlmConfig, ErrorsNameTheKey) {
   j["text_config"]["rope_scaling"]["mrope_section"] = {6, 6, 6};
   msg = error_of([&] { parse_qwen3vl_config(j.dump(), qwen3vl_preprocessor_json(tiny), "ckpt"); });
   EXPECT_NE(msg.find("mrope_section"), std::string::npos) << msg;
+}
+
+// Where transformers 5.27 reads a key differently from the obvious reading.
+TEST(VlmConfig, ReadsKeysAsTransformersDoes) {
+  auto tiny = tiny_qwen3vl_config();
+  auto j = nlohmann::json::parse(qwen3vl_config_json(tiny));
+  auto p = nlohmann::json::parse(qwen3vl_preprocessor_json(tiny));
+  // Tying is the top-level key, false when absent; text_config's copy is ignored.
+  j.erase("tie_word_embeddings");
+  j["text_config"]["tie_word_embeddings"] = true;
+  EXPECT_FALSE(parse_qwen3vl_config(j.dump(), p.dump(), "mem").tie_word_embeddings);
+  // min_pixels / max_pixels override "size" (Qwen2VLImageProcessor.__init__).
+  p["min_pixels"] = 1024;
+  auto c = parse_qwen3vl_config(j.dump(), p.dump(), "mem");
+  EXPECT_EQ(c.image.min_pixels, 1024);
+  EXPECT_EQ(c.image.max_pixels, 448 * 448);
+  // The vision rotary base is vision_config.rope_parameters.rope_theta.
+  EXPECT_EQ(c.vision.rope_theta, 10000.0);
+  j["vision_config"]["rope_parameters"] = {{"rope_type", "axial"}, {"rope_theta", 500.0}};
+  EXPECT_EQ(parse_qwen3vl_config(j.dump(), p.dump(), "mem").vision.rope_theta, 500.0);
+  // Only the bicubic filter and the default steps are implemented.
+  p["resample"] = 2;
+  EXPECT_NE(error_of([&] { parse_qwen3vl_config(j.dump(), p.dump(), "mem"); }).find("resample"), std::string::npos);
+  p["resample"] = 3;
+  p["do_rescale"] = false;
+  EXPECT_NE(error_of([&] { parse_qwen3vl_config(j.dump(), p.dump(), "mem"); }).find("do_rescale"),
+            std::string::npos);
+}
+
+// transformers 5 saves the image processor inside processor_config.json and
+// prefers it to preprocessor_config.json.
+TEST(VlmConfig, NestedProcessorConfigWins) {
+  sensvla::testing::TempDir dir;
+  auto tiny = tiny_qwen3vl_config();
+  sensvla::testing::write_bytes(dir.file("config.json"), qwen3vl_config_json(tiny));
+  auto p = nlohmann::json::parse(qwen3vl_preprocessor_json(tiny));
+  sensvla::testing::write_bytes(dir.file("preprocessor_config.json"), p.dump());
+  EXPECT_EQ(load_qwen3vl_config(dir.path()).image.max_pixels, 448 * 448);
+  p["size"]["longest_edge"] = 256 * 256;
+  sensvla::testing::write_bytes(dir.file("processor_config.json"), nlohmann::json({{"image_processor", p}}).dump());
+  EXPECT_EQ(load_qwen3vl_config(dir.path()).image.max_pixels, 256 * 256);
+  std::filesystem::remove(dir.file("preprocessor_config.json"));
+  EXPECT_EQ(load_qwen3vl_config(dir.path()).image.max_pixels, 256 * 256);
+  p["size"].erase("longest_edge");
+  sensvla::testing::write_bytes(dir.file("processor_config.json"), nlohmann::json({{"image_processor", p}}).dump());
+  auto msg = error_of([&] { load_qwen3vl_config(dir.path()); });
+  EXPECT_NE(msg.find("processor_config.json: image_processor: size.longest_edge"), std::string::npos) << msg;
 }
 
 TEST(Mrope, SlotLayoutInterleaved) {
@@ -148,7 +196,8 @@ TEST(Preprocess, SmartResizeMatchesReference) {
   EXPECT_EQ(smart_resize(50, 40, 32, 65536, 16777216), Size(288, 256));
   EXPECT_EQ(smart_resize(384, 384, 32, 65536, 448 * 448), Size(384, 384));
   EXPECT_EQ(smart_resize(448, 448, 32, 65536, 448 * 448), Size(448, 448));
-  EXPECT_NE(error_of([] { smart_resize(20, 100, 32, 1, 1 << 30); }).find(">= 32"), std::string::npos);
+  EXPECT_EQ(smart_resize(20, 100, 32, 1, 1 << 30), Size(32, 96));  // sides below 32 are fine (transformers)
+  EXPECT_EQ(smart_resize(15, 2900, 32, 65536, 16777216), Size(32, 3584));  // 15 rounds to 0, then scaled up
   EXPECT_NE(error_of([] { smart_resize(32, 32 * 201, 32, 1, 1 << 30); }).find("aspect ratio"), std::string::npos);
 }
 
@@ -213,6 +262,33 @@ TEST(Vision, PositionInterpolationMatchesLoops) {
         ++row;
       }
   EXPECT_EQ(row, got.size(0));
+}
+
+// The fast path (the Conv3d weight as a linear map) against the reference's
+// Conv3d: the same sums, so equal to rounding.
+TEST(Vision, LinearPatchEmbeddingMatchesConv3d) {
+  auto c = tiny_qwen3vl_config(3).vision;
+  c.hidden_size = 256;  // wide enough for the two summation orders to differ
+  c.num_heads = 4;
+  VisionModel v(c, torch::TensorOptions().dtype(torch::kFloat32));
+  torch::manual_seed(5);
+  {
+    torch::NoGradGuard no_grad;
+    v->patch_proj->weight.normal_(0, 0.05);
+    v->patch_proj->bias.normal_(0, 0.05);
+  }
+  auto x = torch::randn({40, c.patch_dim()});
+  auto fast = v->embed_patches(x);
+  v->exact_patch_embed = true;
+  auto exact = v->embed_patches(x);
+  EXPECT_TRUE(torch::allclose(fast, exact, 1e-5, 1e-5));
+  v->to(torch::kBFloat16);
+  auto xb = x.to(torch::kBFloat16), eb = v->embed_patches(xb);
+  v->exact_patch_embed = false;
+  auto fb = v->embed_patches(xb);
+  // bf16: at most one rounding step (2^-8 relative) apart.
+  auto step = eb.to(torch::kFloat32).abs() * std::ldexp(1.0, -7) + 1e-30;
+  EXPECT_TRUE(((fb.to(torch::kFloat32) - eb.to(torch::kFloat32)).abs() <= step).all().item<bool>());
 }
 
 TEST(Vision, RotaryMatchesLoops) {
