@@ -154,6 +154,7 @@ struct Run {
   double cpu_seconds = 1e30;  // best pass, CPU time
   double first_seconds = 0;   // first pass (word cache cold), wall clock
   double total_seconds = 0;   // all passes, wall clock
+  double total_cpu_seconds = 0;
   size_t tokens = 0;
   uint32_t checksum = 0;
   void add_pass(int pass, double wall, double cpu) {
@@ -161,6 +162,7 @@ struct Run {
     seconds = std::min(seconds, wall);
     cpu_seconds = std::min(cpu_seconds, cpu);
     total_seconds += wall;
+    total_cpu_seconds += cpu;
   }
 };
 
@@ -228,7 +230,8 @@ nlohmann::json time_hf(const std::string& tokenizer_path, const std::string& doc
 
 // `sensvla tokenize` as a user runs it: JSON lines in, JSON lines out.
 struct CliRun {
-  bool ran = false;
+  bool ran = false;     // the binary exists and was run
+  bool failed = false;  // a run exited with a nonzero status
   bool same_ids = false;
   size_t bytes = 0;           // JSON-lines input
   size_t text_bytes = 0;      // UTF-8 text in it
@@ -291,11 +294,11 @@ CliRun time_cli(const std::string& sensvla, const std::string& tokenizer, const 
       const std::string cmd = command(run == &cli.empty ? empty : in);
       Stopwatch watch;
       const double cpu_start = children_cpu_seconds();
-      cli.ran = cli.ran && std::system(cmd.c_str()) == 0;
+      cli.failed = std::system(cmd.c_str()) != 0 || cli.failed;
       run->add_pass(p, watch.seconds(), children_cpu_seconds() - cpu_start);
     }
   }
-  cli.same_ids = cli.ran && cli_output_matches(read_file(out), docs, ours);
+  cli.same_ids = !cli.failed && cli_output_matches(read_file(out), docs, ours);
   for (const auto& f : {in, empty, out}) std::filesystem::remove(f);
   return cli;
 }
@@ -437,9 +440,11 @@ void print_json(const Report& r) {
     cli["input_bytes"] = r.cli.bytes;
     cli["startup_seconds"] = r.cli.empty.seconds;
     cli["same_ids"] = r.cli.same_ids;
+    cli["failed"] = r.cli.failed;
     // The CLI does all passes in one process, the first with a cold word
     // cache: its reference is the library over the same passes.
     cli["ratio_vs_library"] = r.ours.total_seconds / r.cli.seconds();
+    cli["cpu_ratio_vs_library"] = r.ours.total_cpu_seconds / r.cli.cpu_seconds();
     out["cli"] = cli;
   }
   std::printf("%s\n", out.dump(2).c_str());
@@ -484,9 +489,11 @@ void print_text(const Report& r, const Options& o) {
     const double text = static_cast<double>(r.cli.text_bytes);
     const double wall = text / r.cli.seconds() / 1e6, cpu = text / r.cli.cpu_seconds() / 1e6;
     print_row("sensvla tokenize (CLI, JSON lines)", wall, cpu,
-              format("%.2fx the library's speed over the same %.0f passes", r.ours.total_seconds / r.cli.seconds(),
-                     r.passes) +
-                  format(" (%.2f s start-up and load excluded)", r.cli.empty.seconds));
+              format("%.2fx %.2fx", r.ours.total_seconds / r.cli.seconds(),
+                     r.ours.total_cpu_seconds / r.cli.cpu_seconds()) +
+                  format(" the library over the same %.0f passes (%.2f s start-up and load excluded)",
+                         r.passes, r.cli.empty.seconds));
+    if (r.cli.failed) std::printf("  sensvla tokenize: FAILED (a run exited nonzero)\n");
   } else if (o.cli) {
     std::printf("  sensvla tokenize: not run (%s missing)\n", o.sensvla.c_str());
   }
