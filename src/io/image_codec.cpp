@@ -1,13 +1,16 @@
 // JPEG and PNG codecs (see image_codec.h). libjpeg-turbo's TurboJPEG API
 // keeps its state in a handle; creating one costs more than encoding a small
-// frame, so each thread keeps one compressor and one decompressor. libpng's
-// simplified API reports errors through the png_image struct instead of
-// longjmp, which keeps C++ destructors safe.
+// frame, so each thread keeps one compressor and one decompressor. PNG is
+// written with libpng's simplified API (errors in the png_image struct) and
+// read with its full API (to keep the stored samples as they are), whose
+// longjmp errors land in a frame that holds no C++ objects.
 #include "io/image_codec.h"
 
 #include <png.h>
 #include <turbojpeg.h>
 
+#include <csetjmp>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -134,23 +137,93 @@ void write_png(const std::string& path, const uint8_t* rgb, int width, int heigh
   file.commit();
 }
 
+namespace {
+
+// libpng's full read API, fed from memory; errors longjmp back to
+// read_png_rows, which holds no C++ object that needs a destructor.
+struct PngSource {
+  const uint8_t* data;
+  size_t size;
+  size_t at;
+  char message[200];
+};
+
+void png_read_memory(png_structp png, png_bytep out, png_size_t n) {
+  auto* src = static_cast<PngSource*>(png_get_io_ptr(png));
+  if (n > src->size - src->at) png_error(png, "unexpected end of data");
+  std::memcpy(out, src->data + src->at, n);
+  src->at += n;
+}
+
+void png_on_error(png_structp png, png_const_charp message) {
+  auto* src = static_cast<PngSource*>(png_get_error_ptr(png));
+  std::snprintf(src->message, sizeof src->message, "%s", message);
+  png_longjmp(png, 1);
+}
+
+void png_on_warning(png_structp, png_const_charp) {}
+
+// Reads the header and sets the transforms; false with src->message set.
+bool read_png_header(PngSource* src, png_structp png, png_infop info) {
+  if (setjmp(png_jmpbuf(png))) return false;
+  png_set_read_fn(png, src, png_read_memory);
+  png_read_info(png, info);
+  // Samples as stored: palettes and low bit depths expanded, 16-bit samples
+  // cut to their high byte, alpha dropped (not composited), grey replicated.
+  // No png_set_gamma: gAMA / cHRM / iCCP / sRGB chunks change nothing.
+  png_set_expand(png);
+  png_set_strip_16(png);
+  png_set_strip_alpha(png);
+  png_set_gray_to_rgb(png);
+  png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  return true;
+}
+
+// Decodes every row into `rows` (3 * width bytes each); false with the
+// message in the PngSource.
+bool read_png_pixels(png_structp png, png_bytepp rows) {
+  if (setjmp(png_jmpbuf(png))) return false;
+  png_read_image(png, rows);
+  png_read_end(png, nullptr);
+  return true;
+}
+
+}  // namespace
+
+// The pixels PIL's Image.open(...).convert("RGB") and torchvision's
+// decode_image(mode=RGB) give (what transformers' image processors see), so
+// that preprocessing matches theirs bit for bit. libpng's simplified API
+// would composite alpha onto black and gamma-correct by the gAMA chunk.
 RgbImage decode_png(const uint8_t* data, size_t size, const std::string& where) {
-  png_image image;
-  std::memset(&image, 0, sizeof image);
-  image.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_memory(&image, data, size))
-    throw_bad_input(where + ": not a readable PNG: " + image.message);
-  check_decoded_size(image.width, image.height, where, "PNG");
-  image.format = PNG_FORMAT_RGB;
-  RgbImage out;
-  out.width = static_cast<int>(image.width);
-  out.height = static_cast<int>(image.height);
-  out.pixels.resize(PNG_IMAGE_SIZE(image));
-  if (!png_image_finish_read(&image, nullptr, out.pixels.data(), 0, nullptr)) {
-    std::string message = image.message;
-    png_image_free(&image);
-    throw_bad_input(where + ": corrupt PNG data: " + message);
+  if (size < 8 || png_sig_cmp(data, 0, 8) != 0) throw_bad_input(where + ": not a readable PNG: no PNG signature");
+  PngSource src{data, size, 0, ""};
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &src, png_on_error, png_on_warning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (info == nullptr) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    throw_internal("libpng: cannot create a read struct");
   }
+  // The header first, so that a huge declared size fails before any allocation.
+  auto fail = [&](const std::string& message) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw_bad_input(where + ": " + message);
+  };
+  if (!read_png_header(&src, png, info)) fail("not a readable PNG: " + std::string(src.message));
+  const int64_t width = png_get_image_width(png, info), height = png_get_image_height(png, info);
+  if (width <= 0 || height <= 0 || width * height > kMaxPixels)
+    fail("PNG header gives " + std::to_string(width) + "x" + std::to_string(height) + " pixels; expected 1.." +
+         std::to_string(kMaxPixels) + " pixels");
+  if (png_get_channels(png, info) != 3 || png_get_rowbytes(png, info) != size_t(width) * 3)
+    fail("unsupported PNG layout (" + std::to_string(png_get_channels(png, info)) + " channels after expansion)");
+  RgbImage out;
+  out.width = static_cast<int>(width);
+  out.height = static_cast<int>(height);
+  out.pixels.resize(size_t(width) * height * 3);
+  std::vector<png_bytep> rows(height);
+  for (int64_t y = 0; y < height; ++y) rows[y] = &out.pixels[size_t(y) * width * 3];
+  if (!read_png_pixels(png, rows.data())) fail("corrupt PNG data: " + std::string(src.message));
+  png_destroy_read_struct(&png, &info, nullptr);
   return out;
 }
 
