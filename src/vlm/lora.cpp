@@ -170,25 +170,79 @@ void save_adapter(torch::nn::Module& root, const std::string& dir, const LoraSpe
   write_file_atomic(dir + "/adapter_config.json", config.dump(2) + "\n");
 }
 
+namespace {
+
+// PEFT LoraConfig fields whose non-default values change the maths or the
+// placement in ways LoraLinear does not implement: refused, not ignored (an
+// rsLoRA adapter read as plain LoRA would be scaled by alpha/r instead of
+// alpha/sqrt(r) and run silently wrong).
+void check_supported(const nlohmann::json& c, const std::string& path) {
+  auto refuse = [&](const std::string& key, const std::string& why) {
+    throw_bad_input(path + ": " + key + ": " + why + ", found " + c.at(key).dump());
+  };
+  auto is = [&](const char* key, auto value) { return c.contains(key) && !c.at(key).is_null() && c.at(key) == value; };
+  auto non_empty = [&](const char* key) { return c.contains(key) && !c.at(key).is_null() && !c.at(key).empty(); };
+  if (c.contains("peft_type") && c.at("peft_type") != "LORA") refuse("peft_type", "expected \"LORA\"");
+  for (const char* key : {"use_rslora", "use_dora", "fan_in_fan_out", "lora_bias"})
+    if (is(key, true)) refuse(key, "not supported (expected false)");
+  if (c.contains("bias") && c.at("bias") != "none") refuse("bias", "not supported (expected \"none\")");
+  for (const char* key : {"rank_pattern", "alpha_pattern"})
+    if (non_empty(key)) refuse(key, "per-module ranks and alphas are not supported (expected {})");
+  for (const char* key : {"layer_replication", "target_parameters", "trainable_token_indices"})
+    if (non_empty(key)) refuse(key, "not supported (expected null)");
+  if (c.contains("target_modules") && c.at("target_modules").is_string())
+    refuse("target_modules", "a regular expression is not supported (expected a list of projection names)");
+  if (c.contains("layers_pattern") && !c.at("layers_pattern").is_null()) {
+    const auto& lp = c.at("layers_pattern");
+    bool ok = lp == "layers" || (lp.is_array() && (lp.empty() || (lp.size() == 1 && lp[0] == "layers")));
+    if (!ok) refuse("layers_pattern", "expected \"layers\" (the decoder's block list)");
+  }
+}
+
+// layers_to_transform: a list, one index, or null / absent (PEFT: every
+// block; here: every kept block, `kept`).
+std::vector<int64_t> config_layers(const nlohmann::json& c, const std::set<int64_t>& kept) {
+  if (!c.contains("layers_to_transform") || c.at("layers_to_transform").is_null())
+    return {kept.begin(), kept.end()};
+  const auto& v = c.at("layers_to_transform");
+  if (v.is_number_integer()) return {v.get<int64_t>()};
+  return v.get<std::vector<int64_t>>();
+}
+
+}  // namespace
+
 LoraSpec load_adapter(torch::nn::Module& root, const std::string& dir, const std::vector<std::string>& extra_modules) {
   const std::string config_path = dir + "/adapter_config.json";
   nlohmann::json config;
   try {
     config = nlohmann::json::parse(read_file(config_path));
+    check_supported(config, config_path);
+    std::set<int64_t> kept;
+    for (auto& [path, linear] : lora_linears(root)) kept.insert(layer_and_target(path).first);
+    kept.erase(-1);
     LoraSpec spec;
     spec.rank = config.at("r").get<int64_t>();
     spec.alpha = config.at("lora_alpha").get<double>();
     spec.dropout = config.at("lora_dropout").get<double>();
     spec.targets = config.at("target_modules").get<std::vector<std::string>>();
-    spec.layers = config.at("layers_to_transform").get<std::vector<int64_t>>();
+    // Blocks past the kept ones (a truncated backbone) carry adapters that
+    // cannot change its output: they are left out, and their tensors are
+    // skipped by name like the checkpoint's dropped blocks.
+    const int64_t n_kept = kept.empty() ? 0 : *kept.rbegin() + 1;
+    for (int64_t l : config_layers(config, kept))
+      if (l < n_kept) spec.layers.push_back(l);
     if (lora_parameters(root).empty()) apply_lora(root, spec);
 
     std::map<std::string, torch::Tensor> expected;
     for (auto& [name, t] : lora_parameters(root)) expected[kPeftPrefix + name] = t;
     for (auto& [name, t] : extra_parameters(root, extra_modules)) expected[kPeftPrefix + name] = t;
     auto file = SafetensorsFile::open(dir + "/adapter_model.safetensors");
-    for (const auto& name : file->names())
-      if (!expected.count(name)) throw_bad_input(file->path() + ": tensor '" + name + "' matches no adapter parameter");
+    for (const auto& name : file->names()) {
+      if (expected.count(name)) continue;
+      const bool lora = name.find(".lora_") != std::string::npos;
+      if (lora && layer_and_target(name.substr(0, name.find(".lora_"))).first >= n_kept) continue;  // a dropped block's
+      throw_bad_input(file->path() + ": tensor '" + name + "' matches no adapter parameter");
+    }
     torch::NoGradGuard no_grad;
     for (auto& [name, param] : expected) {
       if (!file->contains(name)) throw_bad_input(file->path() + ": tensor '" + name + "' is missing");

@@ -77,9 +77,14 @@ std::vector<std::pair<std::string, torch::Tensor>> lora_parameters(torch::nn::Mo
 // whole, as PEFT does with modules_to_save.
 void save_adapter(torch::nn::Module& root, const std::string& dir, const LoraSpec& spec,
                   const std::vector<std::string>& extra_modules = {});
-// Reads an adapter saved by save_adapter (or PEFT): applies LoRA from its
-// adapter_config.json where the model has none yet, then copies every tensor.
-// Strict: a missing, mis-shaped or unknown tensor is a BadInput naming it.
+// Reads an adapter saved by save_adapter (or PEFT's save_pretrained): applies
+// LoRA from its adapter_config.json where the model has none yet, then copies
+// every tensor. layers_to_transform may be a list, one index or null (every
+// kept block); blocks beyond the kept ones (a truncated backbone) are left out
+// and their tensors skipped. PEFT options this LoraLinear does not implement
+// (use_rslora, use_dora, rank/alpha patterns, biases, a regex target_modules,
+// ...) are refused, naming the key. Strict otherwise: a missing, mis-shaped or
+// unknown tensor is a BadInput naming it.
 LoraSpec load_adapter(torch::nn::Module& root, const std::string& dir,
                       const std::vector<std::string>& extra_modules = {});
 
