@@ -5,7 +5,8 @@ The parity tests need checkpoints that our C++ loader did not write: this
 module builds a `Qwen3VLConfig`, lets `Qwen3VLForConditionalGeneration`
 initialise itself from a seed, and saves it with `save_pretrained`, together
 with the processor files a hub checkpoint carries: the Qwen3 `tokenizer.json`
-(from the npm reference package), a `tokenizer_config.json`, the image and
+(from the npm reference package, restored byte for byte after saving), a
+`tokenizer_config.json`, the image and
 video processor configs and `chat_template.jinja`.
 
 transformers initialises every LayerNorm/RMSNorm weight to 1 and every bias
@@ -35,7 +36,7 @@ Importable:  make_checkpoint(out_dir, preset="tiny", ...) -> pathlib.Path
 CLI:         qwen3vl_make.py --preset tiny|2b --out DIR [--text-layers N]
              [--vision-depth N] [--seed S] [--dtype float32|bfloat16] [--untied]
              [--no-jitter] [--min-pixels P] [--max-pixels P]
-             [--processor-files nested|separate] [--json]
+             [--processor-files nested|separate] [--keep-saved-tokenizer] [--json]
 """
 
 import argparse
@@ -159,12 +160,14 @@ def _tokenizer_dir(scratch, tokenizer_json):
 
 def make_checkpoint(out_dir, preset="tiny", text_layers=None, vision_depth=None, deepstack=None, seed=0,
                     dtype="float32", tie=True, jitter=True, min_pixels=None, max_pixels=None,
-                    processor_files="nested", tokenizer_json=None):
+                    processor_files="nested", tokenizer_json=None, keep_saved_tokenizer=False):
     """Creates OUT_DIR with a transformers-initialised random Qwen3-VL and its processor.
 
     processor_files: "nested" is what transformers 5 writes (processor_config.json
     holding the image and video processor configs); "separate" is the hub layout
     (preprocessor_config.json, video_preprocessor_config.json, no processor_config.json).
+    keep_saved_tokenizer: leave the tokenizer.json transformers wrote (decoder
+    flags rewritten) instead of the original Qwen3 file.
     Returns the directory as a Path.
     """
     import torch
@@ -198,6 +201,11 @@ def make_checkpoint(out_dir, preset="tiny", text_layers=None, vision_depth=None,
         (out / "chat_template.jinja").write_text(CHAT_TEMPLATE)
     else:
         raise ValueError(f"processor_files: expected nested or separate, found {processor_files!r}")
+    if not keep_saved_tokenizer:
+        # transformers 5 rewrites the ByteLevel decoder on save (add_prefix_space,
+        # trim_offsets, use_regex true: no effect on ids or decoding); hub
+        # checkpoints ship the original file, which is what we put back.
+        shutil.copy(tokenizer_json or TOKENIZER_DIR / "tokenizer.json", out / "tokenizer.json")
     return out
 
 
@@ -214,10 +222,13 @@ def main(argv=None):
     ap.add_argument("--min-pixels", type=int)
     ap.add_argument("--max-pixels", type=int)
     ap.add_argument("--processor-files", choices=["nested", "separate"], default="nested")
+    ap.add_argument("--keep-saved-tokenizer", action="store_true",
+                    help="keep the tokenizer.json transformers rewrote instead of the original")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     out = make_checkpoint(a.out, a.preset, a.text_layers, a.vision_depth, None, a.seed, a.dtype, not a.untied,
-                          not a.no_jitter, a.min_pixels, a.max_pixels, a.processor_files)
+                          not a.no_jitter, a.min_pixels, a.max_pixels, a.processor_files,
+                          keep_saved_tokenizer=a.keep_saved_tokenizer)
     files = sorted(os.listdir(out))
     if a.json:
         print(json.dumps({"out": str(out), "preset": a.preset, "files": files}))
