@@ -133,7 +133,7 @@ std::vector<int64_t> Loader::epoch_order(int64_t epoch) const {
   std::vector<int64_t> all(refs_.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int64_t>(i);
   if (options_.shuffle) {
-    std::mt19937_64 rng(splitmix64(options_.seed ^ splitmix64(static_cast<uint64_t>(epoch))));
+    std::mt19937_64 rng(derive_seed(options_.seed, static_cast<uint64_t>(epoch)));
     for (size_t i = all.size(); i > 1; --i) {
       // Unbiased index in [0, i) by rejection (mt19937_64 output is specified; the draw must be too).
       const uint64_t limit = UINT64_MAX - UINT64_MAX % i;
@@ -223,7 +223,7 @@ Batch Loader::build(Worker& w, int64_t b) {
     assembler->assemble(ref.t0, &s, options_.with_lidar, &w.times);
     // Seeded by the sample's position in the whole epoch (all ranks), so ranks draw independently.
     const uint64_t global = static_cast<uint64_t>(k) * options_.world_size + options_.rank;
-    Rng rng(splitmix64(options_.seed ^ splitmix64(static_cast<uint64_t>(position_.epoch) * 0x100000001b3ull + global)));
+    Rng rng(sample_seed(options_.seed, position_.epoch, global));
     Stopwatch watch;
     run_pipeline(pipeline_, s, rng);
     w.times.transform_s += watch.seconds();

@@ -89,7 +89,7 @@ int64_t BevPretrainData::unlabelled(data::Split split) const { return unlabelled
 
 std::vector<BevSampleKey> BevPretrainData::epoch_order(uint64_t seed, int64_t epoch) const {
   std::vector<BevSampleKey> all = samples(data::Split::Train);
-  std::mt19937_64 rng(splitmix64(seed ^ splitmix64(static_cast<uint64_t>(epoch))));
+  std::mt19937_64 rng(derive_seed(seed, static_cast<uint64_t>(epoch)));
   for (size_t i = all.size(); i > 1; --i) std::swap(all[i - 1], all[draw_below(rng, i)]);
   return all;
 }
@@ -105,7 +105,7 @@ std::vector<BevSampleKey> BevPretrainData::balanced_draw(uint64_t seed, int64_t 
   for (const auto& [name, keys] : groups) pools.push_back(&keys);
   std::vector<BevSampleKey> out;
   if (pools.empty()) return out;
-  std::mt19937_64 rng(splitmix64(seed ^ splitmix64(0x62616c616e6365ull)));  // "balance"
+  std::mt19937_64 rng(derive_seed(seed, 0x62616c616e6365ull));  // "balance"
   for (int64_t i = 0; i < count; ++i) {
     const auto& pool = *pools[draw_below(rng, pools.size())];
     out.push_back(pool[draw_below(rng, pool.size())]);

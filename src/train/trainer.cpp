@@ -100,11 +100,11 @@ std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, c
 // sample's position in the epoch over all ranks), so a sample draws the
 // same values whatever the batch size, the gradient accumulation or the
 // number of ranks: 2 x 8 accumulated equals one batch of 16, and two
-// ranks of 8 equal one process of 16.
+// ranks of 8 equal one process of 16 (core/splitmix.h's sample_seed, of
+// the seed salted with "train" so these draws are not the loader's).
 at::Generator sample_generator(int64_t seed, int64_t epoch, uint64_t global_position) {
-  return at::detail::createCPUGenerator(
-      splitmix64(splitmix64(static_cast<uint64_t>(seed) ^ 0x747261696eull) ^
-                 splitmix64(static_cast<uint64_t>(epoch) * 0x100000001b3ull + global_position)));
+  const uint64_t train_seed = splitmix64(static_cast<uint64_t>(seed) ^ 0x747261696eull);  // "train"
+  return at::detail::createCPUGenerator(sample_seed(train_seed, epoch, global_position));
 }
 
 std::string abs_path(const std::string& p) { return p.empty() ? p : fs::absolute(p).lexically_normal().string(); }
