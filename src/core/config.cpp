@@ -413,4 +413,30 @@ Config config_from_json(const std::string& text, const std::string& source) {
   return config;
 }
 
+namespace {
+std::string json_difference_at(const json& a, const json& b, const std::string& a_name, const std::string& b_name,
+                               const std::string& path) {
+  auto key = [&](const std::string& k) { return path.empty() ? k : path + "." + k; };
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      if (!b.contains(k)) return key(k) + ": " + a_name + " " + v.dump() + ", " + b_name + " absent";
+      std::string d = json_difference_at(v, b[k], a_name, b_name, key(k));
+      if (!d.empty()) return d;
+    }
+    for (const auto& [k, v] : b.items())
+      if (!a.contains(k)) return key(k) + ": " + a_name + " absent, " + b_name + " " + v.dump();
+    return "";
+  }
+  return a == b ? "" : path + ": " + a_name + " " + a.dump() + ", " + b_name + " " + b.dump();
+}
+}  // namespace
+
+std::string json_difference(const json& a, const json& b, const std::string& a_name, const std::string& b_name) {
+  return json_difference_at(a, b, a_name, b_name, "");
+}
+
+std::string config_difference(const Config& a, const Config& b, const std::string& a_name, const std::string& b_name) {
+  return json_difference(json::parse(config_to_json(a)), json::parse(config_to_json(b)), a_name, b_name);
+}
+
 }  // namespace sensvla

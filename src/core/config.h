@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 namespace sensvla {
 
 // How recordings become samples (SPEC §1, §3).
@@ -207,6 +209,15 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
 // JSON form for checkpoints and --json output; the reader is as strict as TOML.
 std::string config_to_json(const Config& config);
 Config config_from_json(const std::string& text, const std::string& source);
+
+// The first key (dotted path) where two JSON documents differ, with both
+// values and the names of the two sides, e.g. "train.lr_expert: checkpoint
+// 0.001, now 0.5" (a key one side lacks is "absent" there); "" when equal.
+std::string json_difference(const nlohmann::json& a, const nlohmann::json& b, const std::string& a_name,
+                            const std::string& b_name);
+// The same for two configs (their config_to_json documents): how a resumed
+// run, a loaded encoder or a saved one is checked against its config.
+std::string config_difference(const Config& a, const Config& b, const std::string& a_name, const std::string& b_name);
 
 // Closest candidate by edit distance, or "" when none is reasonably close.
 std::string closest_match(const std::string& word, const std::vector<std::string>& candidates);

@@ -228,11 +228,13 @@ int64_t load_checkpoint(BevPretrainer& trainer, const fs::path& dir, const nlohm
   auto doc = nlohmann::json::parse(read_file(json_path), nullptr, false);
   if (doc.is_discarded() || !doc.contains("step") || !doc.contains("run"))
     throw_bad_input(json_path + ": not a pretrain-bev checkpoint (expected keys step, run, losses, val_curve)");
-  for (const auto& [k, v] : run.items()) {
-    if (!doc["run"].contains(k) || doc["run"][k] != v)
-      throw_bad_input(json_path + ": the checkpoint's " + k + " is " + (doc["run"].contains(k) ? doc["run"][k].dump() : "absent") +
-                      ", this run's " + v.dump() + " (resume with the same options, or start without --resume)");
-  }
+  // Only the keys this run checks: a checkpoint may carry more.
+  nlohmann::json saved = nlohmann::json::object();
+  for (const auto& [k, v] : run.items())
+    if (doc["run"].contains(k)) saved[k] = doc["run"][k];
+  const std::string diff = json_difference(saved, run, "the checkpoint", "this run");
+  if (!diff.empty())
+    throw_bad_input(json_path + ": " + diff + " (resume with the same options, or start without --resume)");
   const std::string st_path = (dir / "state.safetensors").string();
   auto file = SafetensorsFile::open(st_path);
   std::map<std::string, torch::Tensor> tensors;

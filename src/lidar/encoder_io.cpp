@@ -111,9 +111,8 @@ EncoderLoadReport load_encoder_weights(PointPillarsEncoderImpl& encoder, const s
 void save_encoder(const PointPillarsEncoderImpl& encoder, const Config& config, const std::string& dir) {
   Config expected = config;
   expected.lidar = encoder.config();
-  if (config_to_json(expected) != config_to_json(config)) {
-    throw_internal("save_encoder: the config's lidar section is not the encoder's");
-  }
+  const std::string diff = config_difference(config, expected, "config", "encoder");
+  if (!diff.empty()) throw_internal("save_encoder: the config's lidar section is not the encoder's (" + diff + ")");
   std::filesystem::create_directories(dir);
   std::vector<NamedTensor> tensors;
   for (const auto& [entry, tensor] : table_tensors(encoder)) {

@@ -87,10 +87,9 @@ void check_lidar_grid(const LidarConfig& policy, const LidarConfig& encoder) {
   Config a, b;
   a.lidar = policy;
   b.lidar = encoder;
-  if (config_to_json(a) != config_to_json(b)) {
-    throw_bad_input("config: section 'lidar' differs from the BEV encoder's own config.json (grid x " +
-                    std::to_string(policy.x_min) + ".." + std::to_string(policy.x_max) + " vs " +
-                    std::to_string(encoder.x_min) + ".." + std::to_string(encoder.x_max) +
+  const std::string diff = config_difference(a, b, "policy", "encoder");
+  if (!diff.empty()) {
+    throw_bad_input("config: section 'lidar' differs from the BEV encoder's own config.json (" + diff +
                     "): expected the grid the encoder was trained on");
   }
 }

@@ -79,22 +79,6 @@ std::vector<std::pair<std::string, torch::Tensor>> ema_for_checkpoint(const Ema&
   return out;
 }
 
-// The first key (dotted path) where two config documents differ, with both values.
-std::string first_difference(const nlohmann::json& a, const nlohmann::json& b, const std::string& path = "") {
-  if (a.is_object() && b.is_object()) {
-    for (const auto& [k, v] : a.items()) {
-      const std::string at = path.empty() ? k : path + "." + k;
-      if (!b.contains(k)) return at + ": only in the checkpoint";
-      std::string d = first_difference(v, b[k], at);
-      if (!d.empty()) return d;
-    }
-    for (const auto& [k, v] : b.items())
-      if (!a.contains(k)) return (path.empty() ? k : path + "." + k) + ": not in the checkpoint";
-    return "";
-  }
-  return a == b ? "" : path + ": checkpoint " + a.dump() + ", now " + b.dump();
-}
-
 // The random draws of one training sample (flow time, flow noise, BEV
 // token dropout) come from a generator seeded by (seed, epoch, the
 // sample's position in the epoch over all ranks), so a sample draws the
@@ -396,8 +380,7 @@ void Trainer::resume() {
   const std::string last = options_.run_dir + "/last";
   if (!fs::exists(last + "/state.json")) throw_bad_input(last + ": no checkpoint to resume from");
   policy::PolicyState state = policy::read_policy_state(last);
-  const std::string diff = first_difference(nlohmann::json::parse(config_to_json(state.config)),
-                                            nlohmann::json::parse(config_to_json(config_)));
+  const std::string diff = config_difference(state.config, config_, "checkpoint", "now");
   if (!diff.empty()) throw_bad_input(last + "/state.json: config differs from the run's (" + diff + ")");
   if (policy::model_kind_name(state.kind) != std::string(policy::model_kind_name(kind_)))
     throw_bad_input(last + "/state.json: the run trains '" + policy::model_kind_name(state.kind) + "', not '" +

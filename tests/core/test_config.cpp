@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "core/config.h"
 #include "core/error.h"
 #include "test_util.h"
@@ -105,6 +107,24 @@ TEST(Config, JsonRoundTripIsStrict) {
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "state.json: key 'expert.hedas': unknown key (did you mean 'expert.heads'?)");
   }
+}
+
+TEST(Config, DifferenceNamesTheFirstKeyAndBothSides) {
+  Config a;
+  a.train.lr_expert = 0.001;
+  Config b = a;
+  EXPECT_EQ(config_difference(a, b, "checkpoint", "now"), "");
+  b.train.lr_expert = 0.5;
+  b.lidar.x_max = 41.5;
+  // In the document's (sorted) key order: lidar before train.
+  EXPECT_EQ(config_difference(a, b, "checkpoint", "now").rfind("lidar.x_max: checkpoint ", 0), 0u)
+      << config_difference(a, b, "checkpoint", "now");
+  b.lidar = a.lidar;
+  EXPECT_EQ(config_difference(a, b, "checkpoint", "now"), "train.lr_expert: checkpoint 0.001, now 0.5");
+  const nlohmann::json x = {{"steps", 40}, {"nested", {{"k", 1}}}}, y = {{"steps", 40}, {"nested", {{"k", 2}}}};
+  EXPECT_EQ(json_difference(x, y, "a", "b"), "nested.k: a 1, b 2");
+  EXPECT_EQ(json_difference(x, {{"steps", 40}}, "a", "b"), "nested: a {\"k\":1}, b absent");
+  EXPECT_EQ(json_difference({{"steps", 40}}, x, "a", "b"), "nested: a absent, b {\"k\":1}");
 }
 
 TEST(Config, ClosestMatch) {
