@@ -123,4 +123,12 @@ void denormalize(const ComponentStats& stats, float* values, int64_t count) {
     }
 }
 
+double agg_z(const std::array<double, kActionDim>& rmse_z) {
+  double sum = 0;
+  for (double r : rmse_z) sum += r;
+  return sum / kActionDim;
+}
+
+double z_rmse(double physical_rmse, double std) { return physical_rmse / std::max(std, kMinStd); }
+
 }  // namespace sensvla

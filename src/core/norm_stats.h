@@ -50,6 +50,14 @@ nlohmann::json norm_stats_to_json(const NormStats& stats);
 NormStats load_norm_stats(const std::string& path);
 void save_norm_stats(const std::string& path, const NormStats& stats);  // atomic
 
+// Agg of SPEC §7, the one figure both the evaluation and the trainer's
+// validation rank models by: the mean over the six action components of
+// the z-space RMSE. The evaluation gets each component's z-space RMSE from
+// its physical one (z_rmse), the trainer from normalised chunks directly.
+double agg_z(const std::array<double, kActionDim>& rmse_z);
+// A physical RMSE in z-space units: divided by max(std, kMinStd).
+double z_rmse(double physical_rmse, double std);
+
 // In place, element-wise over `count` vectors of size stats.size():
 // z = (x - mean) / max(std, kMinStd) and its inverse.
 void normalize(const ComponentStats& stats, float* values, int64_t count);

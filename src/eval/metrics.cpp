@@ -56,13 +56,13 @@ struct Accumulator {
     g.samples = records;
     if (records == 0) return g;
     const double n = double(records) * kChunk;
-    double z = 0;
+    std::array<double, kActionDim> rmse_z{};
     for (int d = 0; d < kActionDim; ++d) {
       const double rmse = std::sqrt(se[d] / n);
       g.rmse[kComponentKeys[d]] = rmse;
-      z += rmse / std::max(stats.std[d], kMinStd);
+      rmse_z[d] = z_rmse(rmse, stats.std[d]);
     }
-    g.agg_z = z / kActionDim;
+    g.agg_z = agg_z(rmse_z);
     g.rmse[kDisplacementKey] = std::sqrt(se_disp / n);
     for (int k = 0; k < kChunk; ++k) {
       std::map<std::string, double> step;

@@ -331,10 +331,8 @@ Validation Trainer::evaluate() {
     }
     if (v.samples > 0) {
       v.flow_loss /= double(v.samples);
-      for (int d = 0; d < kActionDim; ++d) {
-        v.rmse_z[d] = std::sqrt(se[d] / double(v.samples * config_.data.chunk_length));
-        v.agg_z += v.rmse_z[d] / kActionDim;
-      }
+      for (int d = 0; d < kActionDim; ++d) v.rmse_z[d] = std::sqrt(se[d] / double(v.samples * config_.data.chunk_length));
+      v.agg_z = agg_z(v.rmse_z);  // the evaluation's Agg (core/norm_stats.h)
     }
   }
   ema_->swap();
