@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
-#include "core/progress.h"
+#include "core/format.h"
 #include "pipeline/demo.h"
 
 namespace sensvla::cli {

@@ -15,6 +15,7 @@
 #include "command.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/format.h"
 #include "lidar/bev_pretrain_run.h"
 
 namespace sensvla::cli {
@@ -58,10 +59,7 @@ double parse_real(const std::string& text, const char* flag, double fallback) {
 }
 
 std::string figure(const nlohmann::json& v, const char* format) {
-  if (v.is_null()) return "n/a";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, format, v.get<double>());
-  return buf;
+  return v.is_null() ? "n/a" : format_number(format, v.get<double>());
 }
 
 void print_human(const nlohmann::json& s) {

@@ -5,6 +5,7 @@ sensvla_library(sensvla_core TORCH
     config.cpp
     device.cpp
     error.cpp
+    format.cpp
     log.cpp
     mapped_file.cpp
     norm_stats.cpp
@@ -14,7 +15,7 @@ sensvla_library(sensvla_core TORCH
     sha256.cpp
   DEPS nlohmann_json::nlohmann_json Threads::Threads)
 # Only safetensors.cpp uses torch.
-sensvla_torch_free(atomic_file.cpp config.cpp error.cpp log.cpp mapped_file.cpp norm_stats.cpp
+sensvla_torch_free(atomic_file.cpp config.cpp error.cpp format.cpp log.cpp mapped_file.cpp norm_stats.cpp
                    progress.cpp safetensors_header.cpp sha256.cpp)
 if(TARGET tomlplusplus::tomlplusplus)
   target_link_libraries(sensvla_core PUBLIC tomlplusplus::tomlplusplus)

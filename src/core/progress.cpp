@@ -8,33 +8,6 @@
 
 namespace sensvla {
 
-std::string format_duration(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "?";
-  char buf[32];
-  if (seconds < 60) {
-    std::snprintf(buf, sizeof buf, "%.1fs", seconds);
-  } else if (seconds < 3600) {
-    int s = static_cast<int>(seconds);
-    std::snprintf(buf, sizeof buf, "%dm%02ds", s / 60, s % 60);
-  } else {
-    int m = static_cast<int>(seconds / 60);
-    std::snprintf(buf, sizeof buf, "%dh%02dm", m / 60, m % 60);
-  }
-  return buf;
-}
-
-std::string format_si(double value) {
-  static const char* kPrefixes[] = {"", " k", " M", " G", " T"};
-  int i = 0;
-  while (std::fabs(value) >= 1000 && i < 4) {
-    value /= 1000;
-    ++i;
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, value < 10 && i > 0 ? "%.2f%s" : "%.1f%s", value, kPrefixes[i]);
-  return buf;
-}
-
 Progress::Progress(std::string label, int64_t total, ProgressOptions options)
     : label_(std::move(label)), total_(total), options_(std::move(options)) {
   if (options_.out == nullptr) options_.out = stderr;

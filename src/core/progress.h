@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <string>
 
+#include "core/format.h"  // format_duration, format_si: the bar's figures
 #include "core/timer.h"
 
 namespace sensvla {
@@ -55,10 +56,5 @@ class Progress {
   double last_draw_ = -1e9;
   bool finished_ = false;
 };
-
-// "1h02m", "3m07s", "12.3s"
-std::string format_duration(double seconds);
-// "1.23 k", "45.6 M" style, for rates and counts.
-std::string format_si(double value);
 
 }  // namespace sensvla

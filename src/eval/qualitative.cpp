@@ -5,9 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include "core/error.h"
+#include "core/format.h"
 
 namespace sensvla::eval {
 namespace {
@@ -23,12 +23,6 @@ constexpr viz::Color kGridColor{52, 56, 66}, kAxisColor{96, 100, 112}, kPanelTex
 // of it turned by the articulation angle, the bucket in front of that.
 constexpr double kRearOverhang = 3.2, kFrontReach = 2.6, kBodyHalfWidth = 1.3;
 constexpr double kBucketDepth = 1.0, kBucketHalfWidth = 1.4;
-
-std::string fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
-}
 
 // `s` shortened with "..." to at most `width` pixels at `scale`.
 std::string fit_text(const std::string& s, int width, int scale) {
@@ -139,7 +133,7 @@ void draw_scale_bar(viz::Canvas& c, const BevStyle& s) {
     if (m <= 0.4 * (s.y_max - s.y_min)) metres = m;
   const int len = static_cast<int>(std::lround(metres * s.pixels_per_metre));
   const int x0 = 10, y0 = c.height() - 14;
-  const std::string label = fmt("%.0f M", metres);
+  const std::string label = format_number("%.0f M", metres);
   // On its own dark patch, so the label stays readable over dense points.
   c.fill_rect(x0 - 5, y0 - 18, x0 + std::max(len, viz::text_width(label)) + 4, y0 + 7, kBevBackground);
   c.fill_rect(x0, y0, x0 + len - 1, y0 + 2, viz::colors::kWhite);
@@ -166,12 +160,12 @@ viz::Canvas draw_bev(const SampleScene& scene, const BevStyle& s, int* points_dr
 void draw_bev_ticks(viz::Canvas& c, const BevStyle& s, int x0, int y0, int bh) {
   const double step = 2 * s.grid_m;
   for (double x = std::ceil(s.x_min / step) * step; x <= s.x_max; x += step) {
-    const std::string t = fmt("%.0f", x);
+    const std::string t = format_number("%.0f", x);
     const int v = y0 + static_cast<int>(std::floor(bev_point(s, x, 0).v));
     c.text(x0 - 4 - viz::text_width(t), v - 3, t, kPanelText);
   }
   for (double y = std::ceil(s.y_min / step) * step; y <= s.y_max; y += step) {
-    const std::string t = fmt("%.0f", y);
+    const std::string t = format_number("%.0f", y);
     const int u = x0 + static_cast<int>(std::floor(bev_point(s, 0, y).u));
     c.text(u - viz::text_width(t) / 2, y0 + bh + 4, t, kPanelText);
   }
@@ -184,15 +178,15 @@ void draw_height_legend(viz::Canvas& c, const BevStyle& s, int x, int y, int wid
   const int bar = width - viz::text_width(title) - 8;
   for (int i = 0; i < bar; ++i)
     c.fill_rect(x + i, y, x + i, y + 10, height_color(s.height_lo + (s.height_hi - s.height_lo) * i / (bar - 1), s));
-  c.text(x, y + 14, fmt("%.0f M", s.height_lo), kPanelText);
-  const std::string hi = fmt("%.0f M", s.height_hi);
+  c.text(x, y + 14, format_number("%.0f M", s.height_lo), kPanelText);
+  const std::string hi = format_number("%.0f M", s.height_hi);
   c.text(x + bar - viz::text_width(hi), y + 14, hi, kPanelText);
 }
 
 void draw_caption(viz::Canvas& c, const SampleScene& scene) {
   const int width = c.width() - 2 * kMargin;
   int y = kMargin;
-  std::string head = scene.sequence + "   T = " + fmt("%.2f S", scene.t_s);
+  std::string head = scene.sequence + "   T = " + format_number("%.2f S", scene.t_s);
   if (!scene.model.empty()) head += "   MODEL: " + scene.model;
   c.text(kMargin, y, fit_text(head, width, kCaptionScale), viz::colors::kBlack, kCaptionScale);
   y += kLinePitch;
@@ -209,7 +203,7 @@ void draw_caption(viz::Canvas& c, const SampleScene& scene) {
   legend(kTruthColor, "GROUND TRUTH 2 S PATH");
   if (!scene.predicted.empty()) {
     const PathErrors e = path_errors(scene.truth, scene.predicted);
-    legend(kPredictedColor, "PREDICTED (FDE " + fmt("%.2f", e.fde) + " M, ADE " + fmt("%.2f", e.ade) + " M)");
+    legend(kPredictedColor, "PREDICTED (FDE " + format_number("%.2f", e.fde) + " M, ADE " + format_number("%.2f", e.ade) + " M)");
   }
   y += kLinePitch;
   c.text(kMargin, y, fit_text("SAMPLE " + scene.sample_id, width, 1), kPanelText);
@@ -344,7 +338,7 @@ viz::Canvas render_sample(const SampleScene& scene, const BevStyle& style, Sampl
   c.blit(bev.image(), l.bev_x, l.bev_y);
   draw_bev_ticks(c, style, l.bev_x, l.bev_y, l.bev_height);
   c.text(l.detail_x, l.detail_y - kTitle,
-         fit_text("DETAIL, " + fmt("%.0f PX/M", l.detail.pixels_per_metre), detail.width(), 1), kPanelText);
+         fit_text("DETAIL, " + format_number("%.0f PX/M", l.detail.pixels_per_metre), detail.width(), 1), kPanelText);
   c.blit(detail.image(), l.detail_x, l.detail_y);
   draw_bev_ticks(c, l.detail, l.detail_x, l.detail_y, l.bev_height);
   c.text(l.bev_x, l.bev_y + l.bev_height + 16, "M IN LIDAR_FRONT AT T0: X FORWARD (UP), Y LEFT", kPanelText);
@@ -365,7 +359,7 @@ viz::Canvas render_sequence(const SequenceTrace& trace, std::vector<viz::ChartFr
              std::to_string(trace.t_s.size()) + " SAMPLES",
          viz::colors::kBlack, kCaptionScale);
   c.text(kMargin, kMargin + kLinePitch,
-         "HORIZON STEP " + std::to_string(trace.step) + " (T0 + " + fmt("%.2f", trace.step_s) +
+         "HORIZON STEP " + std::to_string(trace.step) + " (T0 + " + format_number("%.2f", trace.step_s) +
              " S): TRUTH (GREEN) VS PREDICTED (RED)",
          viz::colors::kBlack, kCaptionScale);
   if (frames != nullptr) frames->clear();
@@ -382,7 +376,7 @@ viz::Canvas render_sequence(const SequenceTrace& trace, std::vector<viz::ChartFr
     }
     viz::Chart chart;
     chart.title = std::string(kActionNames[static_cast<size_t>(d)]) + " (" + kUnits[static_cast<size_t>(d)] + ")";
-    if (!pred.y.empty()) chart.title += "   RMSE " + fmt("%.4g", std::sqrt(se / static_cast<double>(pred.y.size())));
+    if (!pred.y.empty()) chart.title += "   RMSE " + format_number("%.4g", std::sqrt(se / static_cast<double>(pred.y.size())));
     chart.x.label = "T (S) FROM SEQUENCE START";
     chart.y.label = kUnits[static_cast<size_t>(d)];
     chart.series.push_back(std::move(truth));

@@ -3,12 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/format.h"
 #include "eval/metrics.h"
 
 namespace sensvla::eval {
@@ -40,12 +40,6 @@ bool has_group(const ModelMetrics& m, const std::string& ablation, const std::st
   return a.contains(ablation) && a[ablation].contains("groups") && a[ablation]["groups"].contains(group);
 }
 
-std::string fmt(double v, int decimals = 3) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
-
 std::vector<std::string> table1_columns() {
   std::vector<std::string> c(kComponentKeys.begin(), kComponentKeys.end());
   c.push_back(kDisplacementKey);
@@ -56,9 +50,7 @@ std::vector<std::string> table1_columns() {
 
 std::string relative_change(double value, double reference) {
   if (reference == 0 || !std::isfinite(reference)) return "n/a";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%+.1f %%", 100.0 * (value - reference) / reference);
-  return buf;
+  return format_number("%+.1f %%", 100.0 * (value - reference) / reference);
 }
 
 std::vector<std::string> ablation_order(const nlohmann::json& metrics) {
@@ -86,9 +78,9 @@ std::string table1_markdown(const std::vector<ModelMetrics>& models, const std::
       const auto& m = models[mi];
       if (!has_group(m, ablation, group)) continue;
       s << "| " << group << " | " << m.name << " |";
-      for (const auto& c : columns) s << " " << fmt(number(m, {"ablations", ablation, "groups", group, "rmse", c})) << " |";
-      s << " " << fmt(number(m, {"ablations", ablation, "groups", group, "fde"})) << " | "
-        << fmt(number(m, {"ablations", ablation, "groups", group, "ade"})) << " | "
+      for (const auto& c : columns) s << " " << format_fixed(number(m, {"ablations", ablation, "groups", group, "rmse", c}), 3) << " |";
+      s << " " << format_fixed(number(m, {"ablations", ablation, "groups", group, "fde"}), 3) << " | "
+        << format_fixed(number(m, {"ablations", ablation, "groups", group, "ade"}), 3) << " | "
         << int64_t(number(m, {"ablations", ablation, "groups", group, "samples"})) << " |\n";
       if (mi == 0) continue;
       // Relative change of this model against the first.
@@ -127,8 +119,8 @@ std::string table2_markdown(const std::vector<ModelMetrics>& models) {
         s << " – | – |";
         continue;
       }
-      s << " " << fmt(number(m, {"ablations", ablation, "agg_z"})) << " | "
-        << fmt(number(m, {"ablations", ablation, "delta_x"}), 2) << " |";
+      s << " " << format_fixed(number(m, {"ablations", ablation, "agg_z"}), 3) << " | "
+        << format_fixed(number(m, {"ablations", ablation, "delta_x"}), 2) << " |";
     }
     s << "\n";
   }
@@ -145,8 +137,8 @@ std::string per_step_markdown(const ModelMetrics& m, const std::string& ablation
   s << "\n";
   const auto& steps = at(m, {"ablations", ablation, "groups", "aggregate", "rmse_per_step"});
   for (size_t k = 0; k < steps.size(); ++k) {
-    s << "| " << k << " | " << fmt(0.2 * double(k + 1), 1) << " |";
-    for (const auto& c : columns) s << " " << fmt(steps[k].at(c).get<double>()) << " |";
+    s << "| " << k << " | " << format_fixed(0.2 * double(k + 1), 1) << " |";
+    for (const auto& c : columns) s << " " << format_fixed(steps[k].at(c).get<double>(), 3) << " |";
     s << "\n";
   }
   return s.str();
@@ -199,7 +191,7 @@ std::string discard_table(const nlohmann::json& discarded) {
 
 // A figure that may be null (no validation ran): the number or "n/a".
 std::string optional_figure(const nlohmann::json& v, int decimals = 3) {
-  return v.is_number() ? fmt(v.get<double>(), decimals) : "n/a";
+  return v.is_number() ? format_fixed(v.get<double>(), decimals) : "n/a";
 }
 
 void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
@@ -235,7 +227,7 @@ void demo_tables(const ModelMetrics& d, std::ostringstream& md) {
      << "## Table II — robustness ablations (Agg = mean z-space RMSE; Δ× = Agg / Agg(full))\n\n"
      << table2_markdown(models) << "\n"
      << "The baseline has no BEV pathway, so it has no no-bev row. img-blur: Gaussian sigma "
-     << fmt(number(ours, {"blur_sigma"}), 1) << " px.\n\n";
+     << format_fixed(number(ours, {"blur_sigma"}), 1) << " px.\n\n";
 }
 
 void demo_pictures(const ModelMetrics& d, std::ostringstream& md) {
@@ -257,7 +249,7 @@ void demo_data(const ModelMetrics& d, std::ostringstream& md) {
   const auto& scale = at(d, {"scale_settings"});
   md << "## Data\n\n"
      << data.at("sequences").get<int64_t>() << " sequences (" << scale.at("loading_sequences").get<int>() << " loading, "
-     << scale.at("driving_sequences").get<int>() << " driving, " << fmt(scale.at("duration_s").get<double>(), 0)
+     << scale.at("driving_sequences").get<int>() << " driving, " << format_fixed(scale.at("duration_s").get<double>(), 0)
      << " s each; " << scale.at("val_per_group").get<int>() << " of each group held out for validation), "
      << data.at("ticks").get<int64_t>() << " command ticks, " << data.at("samples").at("train").get<int64_t>()
      << " training and " << data.at("samples").at("val").get<int64_t>()
@@ -280,9 +272,9 @@ void demo_training(const ModelMetrics& d, std::ostringstream& md) {
         "|---|---:|---:|---:|---:|---:|\n";
   for (const char* model : {"baseline", "sensvla"}) {
     const auto& t = at(d, {"train", model});
-    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << fmt(t.at("final_loss").get<double>())
-       << " | " << optional_figure(t.at("best_val_agg_z")) << " | " << fmt(t.at("samples_per_s").get<double>(), 1)
-       << " | " << fmt(t.at("seconds").get<double>(), 0) << " |\n";
+    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << format_fixed(t.at("final_loss").get<double>(), 3)
+       << " | " << optional_figure(t.at("best_val_agg_z")) << " | " << format_fixed(t.at("samples_per_s").get<double>(), 1)
+       << " | " << format_fixed(t.at("seconds").get<double>(), 0) << " |\n";
   }
 }
 
@@ -290,10 +282,10 @@ void demo_stage_times(const ModelMetrics& d, std::ostringstream& md) {
   md << "\n## Time per stage\n\n| stage | seconds |\n|---|---:|\n";
   double total = 0;
   for (const auto& s : at(d, {"stages"})) {
-    md << "| " << s.at("name").get<std::string>() << " | " << fmt(s.at("seconds").get<double>(), 0) << " |\n";
+    md << "| " << s.at("name").get<std::string>() << " | " << format_fixed(s.at("seconds").get<double>(), 0) << " |\n";
     total += s.at("seconds").get<double>();
   }
-  md << "| total (before the report) | " << fmt(total, 0) << " |\n\n"
+  md << "| total (before the report) | " << format_fixed(total, 0) << " |\n\n"
      << "Each model's evaluation (metrics.json, report.md, CSVs, predictions.jsonl) is under `eval/<model>/`; "
         "`sensvla compare eval/baseline eval/sensvla` rebuilds the tables from those files.\n";
 }

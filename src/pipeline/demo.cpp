@@ -20,6 +20,7 @@
 #include "core/build_paths.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/format.h"
 #include "core/progress.h"
 #include "core/timer.h"
 #include "data/dataset.h"
@@ -118,12 +119,6 @@ std::string today() {
   std::time_t t = std::time(nullptr);
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&t));
-  return buf;
-}
-
-std::string fmt(double v, int digits = 3) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
 }
 
@@ -296,15 +291,15 @@ nlohmann::json check_findings(const nlohmann::json& base, const nlohmann::json& 
   };
   const double b_vx = vx(base), o_vx = vx(ours);
   f.push_back(finding("sensVLA's v_x RMSE on the loading group is below the baseline's", o_vx < b_vx,
-                      "sensVLA " + fmt(o_vx) + " m/s vs baseline " + fmt(b_vx) + " m/s (" +
+                      "sensVLA " + format_fixed(o_vx, 3) + " m/s vs baseline " + format_fixed(b_vx, 3) + " m/s (" +
                           eval::relative_change(o_vx, b_vx) + ")"));
   const double b_cam = base["ablations"]["no-cam"]["delta_x"].get<double>();
   const double o_cam = ours["ablations"]["no-cam"]["delta_x"].get<double>();
   f.push_back(finding("sensVLA's no-cam Δ× is below the baseline's", o_cam < b_cam,
-                      "sensVLA " + fmt(o_cam, 3) + " vs baseline " + fmt(b_cam, 3)));
+                      "sensVLA " + format_fixed(o_cam, 3) + " vs baseline " + format_fixed(b_cam, 3)));
   const double o_bev = ours["ablations"]["no-bev"]["delta_x"].get<double>();
   f.push_back(finding("sensVLA's no-bev Δ× is above 1.0 (the model relies on the BEV tokens)", o_bev > 1.0,
-                      "sensVLA no-bev Δ× " + fmt(o_bev, 3)));
+                      "sensVLA no-bev Δ× " + format_fixed(o_bev, 3)));
   return f;
 }
 
@@ -390,7 +385,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
   StageRunner stages(9);
   stages.run("simulate",
              std::to_string(scale.loading_sequences) + " loading + " + std::to_string(scale.driving_sequences) +
-                 " driving sequences of " + fmt(scale.duration_s, 0) + " s",
+                 " driving sequences of " + format_fixed(scale.duration_s, 0) + " s",
              [&] { simulate(run); });
   stages.run("index", "sync, discard report and a split with both task groups in validation",
              [&] { index_dataset(run); });

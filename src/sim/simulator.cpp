@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/format.h"
 #include "io/image_codec.h"
 #include "io/pointcloud.h"
 #include "sim/operator.h"
@@ -70,12 +71,6 @@ struct StreamClock {
   bool dropped(double scale) { return timing.drop > 0 && rng.chance(timing.drop * scale); }
 };
 
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
 io::msg::Header header(uint64_t ns, const std::string& frame) { return {io::time_from_ns(ns), frame}; }
 
 io::msg::Transform to_transform(const Pose& p) {
@@ -102,7 +97,7 @@ void validate(const SimOptions& o) {
   if (o.scenario != "loading" && o.scenario != "driving" && o.scenario != "mixed")
     throw_bad_input("--scenario: expected loading, driving or mixed, got '" + o.scenario + "'");
   if (!(o.duration_s >= 1 && o.duration_s <= 3600))
-    throw_bad_input("--duration: expected 1..3600 seconds, got " + fmt("%g", o.duration_s));
+    throw_bad_input("--duration: expected 1..3600 seconds, got " + format_number("%g", o.duration_s));
   if (!o.force_outage.empty()) {
     bool known = false;
     for (int t = 0; t < kTopicCount; ++t) known |= o.force_outage == topic_name(t);
@@ -228,8 +223,8 @@ void SequenceRun::setup_faults() {
   if (outage.topic >= 0) {
     recorder_.set_outage(outage);
     result_.outage = std::string(topic_name(outage.topic)) + "@" +
-                     fmt("%.3f", (outage.start_ns - result_.start_ns) * 1e-9) + "-" +
-                     fmt("%.3f", (outage.end_ns - result_.start_ns) * 1e-9);
+                     format_number("%.3f", (outage.start_ns - result_.start_ns) * 1e-9) + "-" +
+                     format_number("%.3f", (outage.end_ns - result_.start_ns) * 1e-9);
   }
   result_.missing_calibration = missing;
   if (missing.rfind("tf:", 0) == 0) missing_tf_ = missing.substr(3);
@@ -299,7 +294,7 @@ SequenceResult SequenceRun::run() {
       {"simulator", kSimulatorVersion},
       {"preset", preset_.name},
       {"sequence", std::to_string(index_)},
-      {"duration_s", fmt("%.3f", opts_.duration_s)},
+      {"duration_s", format_number("%.3f", opts_.duration_s)},
       {"start_time_ns", std::to_string(result_.start_ns)},
       {"outage", result_.outage.empty() ? "none" : result_.outage},
       {"missing_calibration", result_.missing_calibration.empty() ? "none" : result_.missing_calibration},
@@ -310,8 +305,8 @@ SequenceResult SequenceRun::run() {
   result_.tunnel_progress_m = operator_.progress();
   result_.tunnel_length_m = scene_.world.tunnel.length();
   meta["outcome"] = scene_.scenario == Scenario::Loading
-                        ? "cycles=" + std::to_string(result_.loading_cycles) + " dumped_m3=" + fmt("%.2f", result_.dumped_m3)
-                        : "progress_m=" + fmt("%.1f", result_.tunnel_progress_m) + " of " + fmt("%.1f", result_.tunnel_length_m);
+                        ? "cycles=" + std::to_string(result_.loading_cycles) + " dumped_m3=" + format_number("%.2f", result_.dumped_m3)
+                        : "progress_m=" + format_number("%.1f", result_.tunnel_progress_m) + " of " + format_number("%.1f", result_.tunnel_length_m);
   recorder_.write_metadata("sensvla", meta);
   recorder_.close();
   result_.times.recording += seconds_since(t0);

@@ -5,8 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
+
+#include "core/format.h"
 
 namespace sensvla::viz {
 
@@ -41,15 +42,9 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
 }
 
 std::string format_tick(double value, double step) {
-  char buf[32];
   const double a = std::abs(step);
-  if (a >= 1e5 || (a < 1e-3 && a > 0)) {
-    std::snprintf(buf, sizeof buf, "%.0e", value);
-  } else {
-    const int decimals = a >= 1 ? 0 : int(std::ceil(-std::log10(a) - 1e-9));
-    std::snprintf(buf, sizeof buf, "%.*f", decimals, value);
-  }
-  return buf;
+  if (a >= 1e5 || (a < 1e-3 && a > 0)) return format_number("%.0e", value);
+  return format_fixed(value, a >= 1 ? 0 : int(std::ceil(-std::log10(a) - 1e-9)));
 }
 
 namespace {
@@ -120,9 +115,7 @@ void draw_axes(Canvas& c, const Chart& chart, const ChartFrame& f, int x, int y,
     if (chart.y.log && std::abs(t - std::round(t)) > 1e-9) continue;  // log axis: label decades only
     std::string s;
     if (chart.y.log) {
-      char buf[16];
-      std::snprintf(buf, sizeof buf, "%g", std::pow(10.0, std::round(t)));
-      s = buf;
+      s = format_number("%g", std::pow(10.0, std::round(t)));
     } else {
       s = format_tick(t, yt.size() > 1 ? yt[1] - yt[0] : 1);
     }
