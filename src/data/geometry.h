@@ -5,11 +5,14 @@
 // in time, rotation by slerp. For the 25 Hz odometry of a loader that turns
 // at most ~0.5 rad/s this differs from the SE(3) geodesic by well under a
 // millimetre over one 40 ms interval, and it reduces exactly to SE(2) linear
-// + yaw interpolation for planar motion. Torch-free, header-only.
+// + yaw interpolation for planar motion. The quaternion-to-matrix step is
+// the simulator's (core/geometry.h). Torch-free, header-only.
 #pragma once
 
 #include <array>
 #include <cmath>
+
+#include "core/geometry.h"
 
 namespace sensvla::data {
 
@@ -35,12 +38,7 @@ inline double yaw_of(const Quat& q) {
 using Vec3 = std::array<double, 3>;
 
 // 3x3 row-major rotation matrix of a unit quaternion.
-inline std::array<double, 9> rotation_matrix(const Quat& q) {
-  const double w = q.w, x = q.x, y = q.y, z = q.z;
-  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
-          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
-}
+inline std::array<double, 9> rotation_matrix(const Quat& q) { return geometry::matrix_from_quat({q.x, q.y, q.z, q.w}); }
 
 inline Vec3 rotate(const Quat& q, const Vec3& v) {
   const auto m = rotation_matrix(q);

@@ -1,10 +1,13 @@
 // Small fixed-size 3-D geometry for the simulator: vectors, rotation
 // matrices and rigid poses (REP-103: x forward, y left, z up, metres,
 // radians). Header-only and allocation-free because the ray casters call
-// these in their inner loops.
+// these in their inner loops. The quaternion conversions are the ones the
+// dataset pipeline reads recordings with (core/geometry.h).
 #pragma once
 
 #include <cmath>
+
+#include "core/geometry.h"
 
 namespace sensvla::sim {
 
@@ -68,36 +71,18 @@ inline Mat3 rot_x(double a) {
 // Intrinsic yaw-pitch-roll (z, then y, then x), the usual vehicle convention.
 inline Mat3 rot_ypr(double yaw, double pitch, double roll) { return rot_z(yaw) * rot_y(pitch) * rot_x(roll); }
 
-struct Quat {
-  double x = 0, y = 0, z = 0, w = 1;
-};
-// Shepperd's method: stable for every rotation.
+// A pose's rotation as a recording carries it (core/geometry.h, shared with
+// the dataset pipeline).
+using Quat = geometry::Quaternion;
 inline Quat to_quat(const Mat3& r) {
   const auto& m = r.m;
-  const double tr = m[0][0] + m[1][1] + m[2][2];
-  Quat q;
-  if (tr > 0) {
-    const double s = std::sqrt(tr + 1.0) * 2;
-    q = {(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s};
-  } else if (m[0][0] > m[1][1] && m[0][0] > m[2][2]) {
-    const double s = std::sqrt(1.0 + m[0][0] - m[1][1] - m[2][2]) * 2;
-    q = {0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s, (m[2][1] - m[1][2]) / s};
-  } else if (m[1][1] > m[2][2]) {
-    const double s = std::sqrt(1.0 + m[1][1] - m[0][0] - m[2][2]) * 2;
-    q = {(m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s, (m[0][2] - m[2][0]) / s};
-  } else {
-    const double s = std::sqrt(1.0 + m[2][2] - m[0][0] - m[1][1]) * 2;
-    q = {(m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s, (m[1][0] - m[0][1]) / s};
-  }
-  if (q.w < 0) q = {-q.x, -q.y, -q.z, -q.w};  // one canonical sign, so files are reproducible
-  return q;
+  return geometry::quat_from_matrix({m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]});
 }
-inline Mat3 from_quat(Quat q) {
+inline Mat3 from_quat(const Quat& q) {
+  const geometry::Matrix3 e = geometry::matrix_from_quat(q);
   Mat3 r;
-  const double x = q.x, y = q.y, z = q.z, w = q.w;
-  r.m[0][0] = 1 - 2 * (y * y + z * z), r.m[0][1] = 2 * (x * y - z * w), r.m[0][2] = 2 * (x * z + y * w);
-  r.m[1][0] = 2 * (x * y + z * w), r.m[1][1] = 1 - 2 * (x * x + z * z), r.m[1][2] = 2 * (y * z - x * w);
-  r.m[2][0] = 2 * (x * z - y * w), r.m[2][1] = 2 * (y * z + x * w), r.m[2][2] = 1 - 2 * (x * x + y * y);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r.m[i][j] = e[static_cast<size_t>(3 * i + j)];
   return r;
 }
 
