@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/scene.h"
+#include "sim/camera.h"
 #include "sim/sensors.h"
 #include "sim/simulator.h"
 

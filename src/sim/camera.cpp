@@ -1,9 +1,6 @@
-// Ray-cast RGB cameras (see sensors.h): Lambertian shading with
-// per-material albedo, a procedural texture, sun + sky light or
-// headlights, dust as exponential fog, luminance noise, an sRGB-like
-// curve. Two renderers share everything but how the static scene is found:
-// render_camera_exact() casts every pixel; render_camera() casts a refined
-// lattice and fills smooth blocks from the corners' tangent planes.
+// Ray-cast RGB cameras (see camera.h).
+#include "sim/camera.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -12,7 +9,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "sim/sensors.h"
+#include "sim/sensors.h"  // camera_mount_pose
 
 namespace sensvla::sim {
 namespace {
@@ -331,7 +328,7 @@ struct StaticSample : Hit {
 };
 static_assert(sizeof(StaticSample) == sizeof(Hit), "the flag and the segment sit in the Hit's padding");
 
-// Block refinement over the static scene (see sensors.h).
+// Block refinement over the static scene (see render_camera in camera.h).
 class Lattice {
  public:
   static constexpr int kBlock = 8;        // pixels per top-level block side

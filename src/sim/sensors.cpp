@@ -1,5 +1,5 @@
 // Lidar and IMU models and the sensor mounts (see sensors.h); the cameras
-// are in camera.cpp.
+// are in camera.h / camera.cpp.
 #include "sim/sensors.h"
 
 #include <algorithm>

@@ -22,6 +22,7 @@
 #include "io/pointcloud.h"
 #include "sim/operator.h"
 #include "sim/recorder.h"
+#include "sim/camera.h"
 #include "sim/sensors.h"
 
 namespace sensvla::sim {

@@ -11,6 +11,7 @@
 #include "sim/presets.h"
 #include "sim/rng.h"
 #include "sim/scene.h"
+#include "sim/camera.h"
 #include "sim/sensors.h"
 #include "sim_test_util.h"
 
