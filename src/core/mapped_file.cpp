@@ -61,13 +61,6 @@ MappedFile::~MappedFile() {
   if (data_ != nullptr) munmap(data_, size_);
 }
 
-void MappedFile::will_need(size_t offset, size_t length) const {
-  if (data_ == nullptr || length == 0) return;
-  size_t begin, end;
-  page_range(offset, length, size_, &begin, &end);
-  madvise(data_ + begin, end - begin, MADV_WILLNEED);
-}
-
 void MappedFile::populate(size_t offset, size_t length) const {
   if (data_ == nullptr || length == 0) return;
   size_t begin, end;

@@ -25,8 +25,6 @@ class MappedFile {
   uint8_t* data() const { return data_; }
   size_t size() const { return size_; }
 
-  // Ask the kernel to read [offset, offset + length) ahead of use.
-  void will_need(size_t offset, size_t length) const;
   // Fault [offset, offset + length) into this process now (MADV_POPULATE_READ
   // where the kernel has it, else one touch per page).
   void populate(size_t offset, size_t length) const;

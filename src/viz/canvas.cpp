@@ -9,12 +9,6 @@
 
 namespace sensvla::viz {
 
-Color series_color(int i) {
-  static const Color kCycle[] = {colors::kBlue,   colors::kOrange, colors::kGreen,
-                                 colors::kRed,    colors::kPurple, colors::kBrown};
-  return kCycle[((i % 6) + 6) % 6];
-}
-
 Canvas::Canvas(int width, int height, Color background) {
   if (width <= 0 || height <= 0 || int64_t(width) * height > (int64_t(1) << 26))
     throw_internal("Canvas: bad size " + std::to_string(width) + "x" + std::to_string(height));

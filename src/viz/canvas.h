@@ -21,11 +21,7 @@ struct Color {
 namespace colors {
 constexpr Color kWhite{255, 255, 255}, kBlack{0, 0, 0}, kGrey{128, 128, 128}, kLightGrey{220, 220, 220};
 constexpr Color kRed{214, 39, 40}, kGreen{44, 160, 44}, kBlue{31, 119, 180}, kOrange{255, 127, 14};
-constexpr Color kPurple{148, 103, 189}, kBrown{140, 86, 75};
 }  // namespace colors
-
-// Distinct colours for series i = 0, 1, ... (cycles).
-Color series_color(int i);
 
 class Canvas {
  public:
