@@ -22,18 +22,18 @@ class Stopwatch {
 };
 
 // Accumulates time per named stage, in first-seen order.
-//   StageTimers t;  { auto s = t.scope("decode"); ... }  t.seconds("decode")
-class StageTimers {
+//   StageTimes t;  { auto s = t.scope("decode"); ... }  t.seconds("decode")
+class StageTimes {
  public:
   class Scope {
    public:
-    Scope(StageTimers* owner, size_t slot) : owner_(owner), slot_(slot) {}
+    Scope(StageTimes* owner, size_t slot) : owner_(owner), slot_(slot) {}
     ~Scope() { owner_->stages_[slot_].second.total += watch_.seconds(); owner_->stages_[slot_].second.count++; }
     Scope(const Scope&) = delete;
     Scope& operator=(const Scope&) = delete;
 
    private:
-    StageTimers* owner_;
+    StageTimes* owner_;
     size_t slot_;
     Stopwatch watch_;
   };

@@ -191,7 +191,7 @@ class StageRunner {
   int total_;
   int index_ = 0;
   Stopwatch all_;
-  StageTimers times_;
+  StageTimes times_;
 };
 
 // 1: loading and driving sequences, each group from its own seed.

@@ -120,7 +120,7 @@ struct PartTimes {
 
 PartTimes time_parts(Policy::Impl& p, const Observation& obs) {
   c10::InferenceMode inference;
-  StageTimers ignore;
+  StageTimes ignore;
   auto in = p.inputs(obs, ignore);
   PartTimes t;
   Stopwatch w;
@@ -231,7 +231,7 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& o) {
   r.solve_uncached_ms_median = median(uncached_ms);
   {
     c10::InferenceMode inference;
-    StageTimers ignore;
+    StageTimes ignore;
     auto in = impl.inputs(obs, ignore);
     r.context_tokens = impl.model->encode(in).context.size(1);
     r.visual_tokens = in.vlm.pixel_values.defined() ? in.vlm.pixel_values.size(0) / 4 : 0;  // 2x2 merge

@@ -56,7 +56,7 @@ std::vector<CrossSource> expert_sources(const ExpertConfig& c, ModelKind kind) {
 // kernels first, otherwise a stage would only measure its launch.
 class StageScope {
  public:
-  StageScope(StageTimers* timers, const char* name, const torch::Device& device)
+  StageScope(StageTimes* timers, const char* name, const torch::Device& device)
       : timers_(timers), name_(name), device_(device) {}
   ~StageScope() {
     if (!timers_) return;
@@ -67,7 +67,7 @@ class StageScope {
   StageScope& operator=(const StageScope&) = delete;
 
  private:
-  StageTimers* timers_;
+  StageTimes* timers_;
   const char* name_;
   torch::Device device_;
   Stopwatch watch_;
@@ -122,7 +122,7 @@ PolicyModelImpl::PolicyModelImpl(const Config& c, ModelKind kind_, vlm::Qwen3VL 
   }
 }
 
-ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimers* timers) {
+ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimes* timers) {
   ExpertContext ctx = encode_context(in, timers);
   if (kind != ModelKind::SensVLA) return ctx;  // the baseline never looks at the cloud
   const int64_t b = in.batch();
@@ -152,7 +152,7 @@ ExpertContext PolicyModelImpl::encode(const ModelInput& in, StageTimers* timers)
   return ctx;
 }
 
-ExpertContext PolicyModelImpl::encode_context(const ModelInput& in, StageTimers* timers) {
+ExpertContext PolicyModelImpl::encode_context(const ModelInput& in, StageTimes* timers) {
   const int64_t b = in.batch();
   const auto dev = device();
   ExpertContext ctx;
@@ -181,7 +181,7 @@ torch::Tensor PolicyModelImpl::solve(const ExpertContext& context, const torch::
   return integrate(field, noise.to(device(), torch::kFloat32), parse_solver(config.flow.solver), config.flow.steps);
 }
 
-torch::Tensor PolicyModelImpl::sample(const ModelInput& input, const torch::Tensor& noise, StageTimers* timers) {
+torch::Tensor PolicyModelImpl::sample(const ModelInput& input, const torch::Tensor& noise, StageTimes* timers) {
   auto context = encode(input, timers);
   StageScope scope(timers, "expert", device());
   return solve(context, noise);

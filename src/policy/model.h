@@ -79,9 +79,9 @@ struct PolicyModelImpl : torch::nn::Module {
 
   // Everything the expert reads, computed once per observation. `timers`
   // (optional) receives "vlm", "history" and "bev" stage times.
-  ExpertContext encode(const ModelInput& input, StageTimers* timers = nullptr);
+  ExpertContext encode(const ModelInput& input, StageTimes* timers = nullptr);
   // The VLM + history part of encode (no BEV).
-  ExpertContext encode_context(const ModelInput& input, StageTimers* timers = nullptr);
+  ExpertContext encode_context(const ModelInput& input, StageTimes* timers = nullptr);
   // Flow-matching training loss for z-space actions [B, A, 6].
   torch::Tensor loss(const ModelInput& input, const torch::Tensor& actions,
                      std::optional<at::Generator> generator = std::nullopt);
@@ -89,7 +89,7 @@ struct PolicyModelImpl : torch::nn::Module {
   torch::Tensor loss(const ModelInput& input, const FlowTargets& targets);
   // The chunk [B, A, 6] in z-space, integrated from `noise` [B, A, 6] with
   // the configured solver; keys/values prepared once ("expert" stage).
-  torch::Tensor sample(const ModelInput& input, const torch::Tensor& noise, StageTimers* timers = nullptr);
+  torch::Tensor sample(const ModelInput& input, const torch::Tensor& noise, StageTimes* timers = nullptr);
   torch::Tensor solve(const ExpertContext& context, const torch::Tensor& noise);
 
   // Parameters stored in the policy's weights file (everything except the

@@ -41,7 +41,7 @@ text::ViewGrid view_grid(const vlm::Grid& g) { return {g[0], g[1], g[2]}; }
 
 }  // namespace
 
-ModelInput Policy::Impl::inputs(const Observation& obs, StageTimers& timers) {
+ModelInput Policy::Impl::inputs(const Observation& obs, StageTimes& timers) {
   auto scope = timers.scope("preprocess");
   const auto& c = state.config;
   const auto& vc = model->vlm->config;
@@ -94,7 +94,7 @@ ModelInput Policy::Impl::inputs(const Observation& obs, StageTimers& timers) {
 ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation) {
   std::lock_guard<std::mutex> lock(mutex);
   c10::InferenceMode inference;
-  StageTimers timers;
+  StageTimes timers;
   ModelInput in = inputs(obs, timers);
   apply_ablation(in, ablation, model->vlm->config);
   auto z = model->sample(in, noise, &timers);  // [1, A, 6]
@@ -106,8 +106,7 @@ ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation) 
     chunk.values.assign(cpu.data_ptr<float>(), cpu.data_ptr<float>() + cpu.numel());
     denormalize(state.stats.action, chunk.values.data(), chunk.steps);
   }
-  stages.clear();
-  for (const auto& [name, stat] : timers.stages()) stages.emplace_back(name, stat.total * 1e3);
+  stages = std::move(timers);
   return chunk;
 }
 
@@ -140,6 +139,10 @@ ActionChunk Policy::act(const Observation& observation, const Ablation& ablation
 const Config& Policy::config() const { return impl_->state.config; }
 const NormStats& Policy::stats() const { return impl_->state.stats; }
 bool Policy::uses_lidar() const { return impl_->model->kind == ModelKind::SensVLA; }
-const StageMillis& Policy::last_stage_ms() const { return impl_->stages; }
+std::vector<std::pair<std::string, double>> Policy::last_stage_ms() const {
+  std::vector<std::pair<std::string, double>> ms;
+  for (const auto& [name, stat] : impl_->stages.stages()) ms.emplace_back(name, stat.total * 1e3);
+  return ms;
+}
 
 }  // namespace sensvla::policy

@@ -51,10 +51,6 @@ struct ActionChunk {
   float at(int64_t step, int component) const { return values[static_cast<size_t>(step * kActionDim + component)]; }
 };
 
-// Wall time of each stage of the last act(), in order: preprocess, vlm,
-// history, bev (sensvla), expert, postprocess.
-using StageMillis = std::vector<std::pair<std::string, double>>;
-
 class Policy {
  public:
   // device: "cpu", "cuda" or "cuda:N". BadInput for an unusable directory.
@@ -70,7 +66,9 @@ class Policy {
   const Config& config() const;
   const NormStats& stats() const;
   bool uses_lidar() const;
-  const StageMillis& last_stage_ms() const;
+  // Wall time in ms of each stage of the last act(), in order: preprocess,
+  // vlm, history, bev (sensvla), expert, postprocess.
+  std::vector<std::pair<std::string, double>> last_stage_ms() const;
 
   struct Impl;
   Impl& impl() { return *impl_; }  // for benchmarks and tests that time or probe the model

@@ -22,11 +22,11 @@ struct Policy::Impl {
   std::unique_ptr<text::Tokenizer> tokenizer;
   torch::Tensor noise;  // [1, A, 6] fixed draw from flow.noise_seed
   std::mutex mutex;
-  StageMillis stages;
+  StageTimes stages;  // of the last act()
 
   // The observation as model inputs (validated, normalised, on device);
   // times itself as "preprocess".
-  ModelInput inputs(const Observation& obs, StageTimers& timers);
+  ModelInput inputs(const Observation& obs, StageTimes& timers);
   ActionChunk act(const Observation& obs, const Ablation& ablation);
 };
 

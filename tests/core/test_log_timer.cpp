@@ -29,8 +29,8 @@ TEST(Log, LevelsParseAndFilter) {
   set_log_level(saved);
 }
 
-TEST(StageTimers, AccumulatePerStageInFirstSeenOrder) {
-  StageTimers timers;
+TEST(StageTimes, AccumulatePerStageInFirstSeenOrder) {
+  StageTimes timers;
   for (int i = 0; i < 3; ++i) {
     auto scope = timers.scope("decode");
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
