@@ -11,7 +11,7 @@
 #include "core/config.h"
 #include "core/device.h"
 #include "core/progress.h"
-#include "lidar/pillar_bench.h"
+#include "harness/pillar_bench.h"
 
 namespace sensvla::cli {
 namespace {

@@ -1,13 +1,13 @@
 // `sensvla bench policy --config NAME [--device cpu|cuda] [--json]`: Policy::act
 // latency per stage and end to end on a random-weight checkpoint of the
-// config (src/policy/benchmark.h says what is measured and against what).
+// config (bench/harness/policy_bench.h says what is measured and against what).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 
 #include "command.h"
 #include "core/device.h"
-#include "policy/benchmark.h"
+#include "harness/policy_bench.h"
 
 namespace sensvla::cli {
 namespace {

@@ -10,7 +10,7 @@
 
 #include "core/build_paths.h"
 #include "core/config.h"
-#include "lidar/pillar_bench.h"
+#include "harness/pillar_bench.h"
 
 using namespace sensvla;
 

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "policy/benchmark.h"
+#include "harness/policy_bench.h"
 
 int main(int argc, char** argv) {
   sensvla::policy::PolicyBenchOptions o;

@@ -10,7 +10,6 @@ sensvla_library(sensvla_lidar TORCH
     bev_tokens.cpp
     bev_cache.cpp
     synthetic_cloud.cpp
-    pillar_bench.cpp
     bev_pretrain.cpp
   DEPS sensvla_core)
 

@@ -10,7 +10,6 @@ sensvla_library(sensvla_policy TORCH
     model.cpp
     checkpoint.cpp
     policy.cpp
-    benchmark.cpp
   DEPS sensvla_core sensvla_text sensvla_vlm sensvla_lidar)
 sensvla_torch_free(ablation.cpp)
 

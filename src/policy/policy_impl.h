@@ -1,5 +1,6 @@
-// Policy::Impl, shared by policy.cpp and the benchmark (which times the
-// model's parts on the same inputs act() builds). Not part of the API.
+// Policy::Impl, shared by policy.cpp and the benchmark harness
+// (bench/harness/policy_bench.cpp, which times the model's parts on the
+// same inputs act() builds). Not part of the API.
 #pragma once
 
 #include <torch/types.h>

@@ -1,7 +1,7 @@
 // Lidar path timings (see pillar_bench.h). Each figure is the median of
 // `repeats` runs after one untimed warm-up; CUDA work is synchronised before
 // the clock stops.
-#include "lidar/pillar_bench.h"
+#include "harness/pillar_bench.h"
 
 #include <ATen/Parallel.h>
 #include <torch/cuda.h>

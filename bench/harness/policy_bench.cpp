@@ -1,6 +1,6 @@
 // Policy latency benchmark: write a random checkpoint, load it through
 // Policy::load, time act() and its stages, plus the uncached-solve reference.
-#include "policy/benchmark.h"
+#include "harness/policy_bench.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <c10/core/InferenceMode.h>
