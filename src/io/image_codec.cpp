@@ -111,6 +111,72 @@ RgbImage decode_jpeg(const uint8_t* data, size_t size, const std::string& where)
   return image;
 }
 
+int jpeg_exif_orientation(const uint8_t* data, size_t size) {
+  // Markers from SOI up to SOS; each segment: FF xx, a big-endian length
+  // that counts itself. The orientation is tag 0x0112 (a SHORT) of IFD0 of
+  // the TIFF structure after "Exif\0\0" in an APP1 (FF E1) segment.
+  auto u16 = [](const uint8_t* p, bool le) { return le ? p[0] | p[1] << 8 : p[0] << 8 | p[1]; };
+  auto u32 = [](const uint8_t* p, bool le) {
+    return le ? uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24
+              : uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | uint32_t(p[3]);
+  };
+  if (size < 4 || data[0] != 0xFF || data[1] != 0xD8) return 1;
+  size_t at = 2;
+  while (at + 4 <= size && data[at] == 0xFF) {
+    const uint8_t marker = data[at + 1];
+    if (marker == 0xDA || marker == 0xD9) break;  // start of scan / end of image
+    const size_t length = u16(data + at + 2, false);
+    if (length < 2 || at + 2 + length > size) break;
+    const uint8_t* seg = data + at + 4;
+    const size_t n = length - 2;
+    if (marker == 0xE1 && n >= 14 && std::memcmp(seg, "Exif\0\0", 6) == 0) {
+      const uint8_t* tiff = seg + 6;
+      const size_t tn = n - 6;
+      const bool le = tiff[0] == 'I' && tiff[1] == 'I';
+      if (!le && !(tiff[0] == 'M' && tiff[1] == 'M')) return 1;
+      const uint32_t ifd = u32(tiff + 4, le);
+      if (ifd + 2 > tn) return 1;
+      const int entries = u16(tiff + ifd, le);
+      for (int i = 0; i < entries; ++i) {
+        const size_t e = ifd + 2 + size_t(i) * 12;
+        if (e + 12 > tn) return 1;
+        if (u16(tiff + e, le) == 0x0112 && u16(tiff + e + 2, le) == 3) {
+          const int value = u16(tiff + e + 8, le);
+          return value >= 1 && value <= 8 ? value : 1;
+        }
+      }
+      return 1;
+    }
+    at += 2 + length;
+  }
+  return 1;
+}
+
+void apply_exif_orientation(int orientation, RgbImage* image) {
+  if (orientation < 2 || orientation > 8) return;
+  const int w = image->width, h = image->height;
+  const bool swap = orientation >= 5;  // 5..8 exchange width and height
+  const int ow = swap ? h : w, oh = swap ? w : h;
+  std::vector<uint8_t> out(image->pixels.size());
+  for (int y = 0; y < oh; ++y)
+    for (int x = 0; x < ow; ++x) {
+      int sx = x, sy = y;  // the source pixel of output (x, y)
+      switch (orientation) {
+        case 2: sx = w - 1 - x; break;
+        case 3: sx = w - 1 - x; sy = h - 1 - y; break;
+        case 4: sy = h - 1 - y; break;
+        case 5: sx = y; sy = x; break;
+        case 6: sx = y; sy = h - 1 - x; break;
+        case 7: sx = w - 1 - y; sy = h - 1 - x; break;
+        case 8: sx = w - 1 - y; sy = x; break;
+      }
+      std::memcpy(&out[(size_t(y) * ow + x) * 3], &image->pixels[(size_t(sy) * w + sx) * 3], 3);
+    }
+  image->pixels.swap(out);
+  image->width = ow;
+  image->height = oh;
+}
+
 std::vector<uint8_t> encode_png(const uint8_t* rgb, int width, int height) {
   check_rgb_args(rgb, width, height, "encode_png");
   png_image image;

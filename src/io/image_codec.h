@@ -35,6 +35,17 @@ void decode_jpeg_into(const uint8_t* data, size_t size, const std::string& where
 // Width and height from the JPEG header alone.
 void jpeg_dimensions(const uint8_t* data, size_t size, const std::string& where, int* width, int* height);
 
+// The EXIF orientation (1..8) of a JPEG's APP1 "Exif" segment; 1 (upright)
+// when there is none or it cannot be read. decode_jpeg ignores it (camera
+// frames carry none); photo files may need it.
+int jpeg_exif_orientation(const uint8_t* data, size_t size);
+// Turns `image` upright for an EXIF orientation, as PIL's
+// ImageOps.exif_transpose and torchvision's decode_image(...,
+// apply_exif_orientation=True) do: 2 mirror, 3 rotate 180, 4 flip, 5
+// transpose, 6 rotate 90 clockwise, 7 transverse, 8 rotate 90 counter-
+// clockwise; 1 and unknown values leave it as is.
+void apply_exif_orientation(int orientation, RgbImage* image);
+
 // PNG (8-bit RGB) in memory, and written atomically to a file.
 std::vector<uint8_t> encode_png(const uint8_t* rgb, int width, int height);
 void write_png(const std::string& path, const uint8_t* rgb, int width, int height);
