@@ -118,15 +118,18 @@ struct ForwardArgs {
   bool logits = false, json = false;
 };
 
-// PNG or JPEG by signature -> [H, W, 3] uint8.
+// PNG or JPEG by signature -> [H, W, 3] uint8, turned upright by a JPEG's
+// EXIF orientation (as transformers' image loading does).
 torch::Tensor read_image(const std::string& path) {
   std::string bytes = read_file(path);
   const auto* data = reinterpret_cast<const uint8_t*>(bytes.data());
   io::RgbImage image;
   if (bytes.size() >= 8 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0)
     image = io::decode_png(data, bytes.size(), path);
-  else if (bytes.size() >= 3 && data[0] == 0xFF && data[1] == 0xD8 && data[2] == 0xFF)
+  else if (bytes.size() >= 3 && data[0] == 0xFF && data[1] == 0xD8 && data[2] == 0xFF) {
     image = io::decode_jpeg(data, bytes.size(), path);
+    io::apply_exif_orientation(io::jpeg_exif_orientation(data, bytes.size()), &image);
+  }
   else
     throw_bad_input(path + ": not a PNG or JPEG file (no PNG or JPEG signature at offset 0)");
   return torch::from_blob(image.pixels.data(), {image.height, image.width, 3}, torch::kUInt8).clone();

@@ -19,11 +19,13 @@ are those of `sensvla vlm forward`, so a test compares them name by name.
 
   qwen3vl_ref.py preprocess  {"dir": D, "images": [PATH, ...], "out": FILE,
                               "make": [{"path": P, "kind": K, "height": H, "width": W, "seed": S}]}
-      First writes the "make" pictures with PIL (K: rgba, grey, palette, gamma
-      - RGB with a gAMA 1.0 chunk - or rgb16, 16 bits per sample), then per image i: fast.{i}.pixel_values / fast.{i}.grid (the default processor
+      First writes the "make" pictures with PIL (K: PNGs rgba, grey, palette,
+      gamma - RGB with a gAMA 1.0 chunk - or rgb16, 16 bits per sample; exifN,
+      a JPEG with EXIF orientation N), then per image i: fast.{i}.pixel_values / fast.{i}.grid (the default processor
       given the path: torchvision decodes), fast_pil.{i}.* (the same processor
-      given a PIL image), pil.{i}.* (AutoImageProcessor with backend="pil"), and the
-      decoded pixels decoded_tv.{i} / decoded_pil.{i} [H, W, 3] uint8. Prints, per
+      given a PIL image, EXIF orientation applied as load_image does), pil.{i}.*
+      (AutoImageProcessor with backend="pil"), and the decoded pixels
+      decoded_tv.{i} / decoded_pil.{i} [H, W, 3] uint8. Prints, per
       image, the size transformers' smart_resize and qwen-vl-utils' smart_resize
       choose with the checkpoint's pixel budget.
 
@@ -101,8 +103,8 @@ def forward(job):
     return {"cases": report}
 
 
-def _make_png(path, kind, height, width, seed):
-    """PNG layouts our RGB encoder never writes, for the decoder comparison."""
+def _make_picture(path, kind, height, width, seed):
+    """Files our RGB encoders never write, for the decoder comparison."""
     import struct
     import zlib
 
@@ -122,6 +124,10 @@ def _make_png(path, kind, height, width, seed):
         info = PngImagePlugin.PngInfo()
         info.add(b"gAMA", (100000).to_bytes(4, "big"))  # gamma 1.0: a linear-light file
         Image.fromarray(rgb).save(path, pnginfo=info)
+    elif kind.startswith("exif"):  # a JPEG with EXIF orientation N (exif6: rotate 90 clockwise to view)
+        exif = Image.Exif()
+        exif[0x0112] = int(kind[4:])
+        Image.fromarray(rgb).save(path, "JPEG", quality=90, exif=exif.tobytes())
     elif kind == "rgb16":  # PIL cannot write 16-bit RGB: the chunks by hand
         samples = rng.integers(0, 65536, (height, width, 3), dtype=np.uint16).astype(">u2")
         raw = b"".join(b"\x00" + samples[y].tobytes() for y in range(height))
@@ -131,11 +137,11 @@ def _make_png(path, kind, height, width, seed):
             f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw)) +
                     chunk(b"IEND", b""))
     else:
-        raise ValueError(f"kind: expected rgba, grey, palette, gamma or rgb16, found {kind!r}")
+        raise ValueError(f"kind: expected rgba, grey, palette, gamma, exifN or rgb16, found {kind!r}")
 
 
 def preprocess(job):
-    from PIL import Image
+    from PIL import Image, ImageOps
     from safetensors.torch import save_file
     from torchvision.io import ImageReadMode, decode_image
     from transformers.models.qwen2_vl.image_processing_qwen2_vl import smart_resize as hf_smart_resize
@@ -144,16 +150,17 @@ def preprocess(job):
     from transformers import AutoImageProcessor
 
     for m in job.get("make", []):
-        _make_png(m["path"], m["kind"], m["height"], m["width"], m["seed"])
+        _make_picture(m["path"], m["kind"], m["height"], m["width"], m["seed"])
     fast = _processor(job["dir"]).image_processor
     slow = AutoImageProcessor.from_pretrained(job["dir"], backend="pil")
     factor = fast.patch_size * fast.merge_size
     lo, hi = fast.size.shortest_edge, fast.size.longest_edge
     tensors, images = {}, []
     for i, path in enumerate(job["images"]):
-        pil = Image.open(path).convert("RGB")
+        # What transformers' load_image does with a file: EXIF orientation applied.
+        pil = ImageOps.exif_transpose(Image.open(path)).convert("RGB")
         tensors[f"decoded_pil.{i}"] = torch.from_numpy(__import__("numpy").asarray(pil).copy())
-        tv = decode_image(path, mode=ImageReadMode.RGB).permute(1, 2, 0).contiguous()
+        tv = decode_image(path, mode=ImageReadMode.RGB, apply_exif_orientation=True).permute(1, 2, 0).contiguous()
         tensors[f"decoded_tv.{i}"] = tv if tv.dtype == torch.uint8 else tv.to(torch.int32)  # 16-bit PNGs: uint16
         for name, processor, image in (("fast", fast, path), ("fast_pil", fast, pil), ("pil", slow, pil)):
             got = processor(images=[image], return_tensors="pt")

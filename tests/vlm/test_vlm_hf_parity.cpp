@@ -97,11 +97,20 @@ TEST(HfParity, Preprocessing) {
       {"palette PNG", 50, 70, "palette"},
       {"gAMA 1.0 PNG", 50, 70, "gamma"},
       {"16-bit PNG", 50, 70, "rgb16"},
+      // Photo files: turned upright by their EXIF orientation (all seven turns).
+      {"EXIF 2 JPEG (mirror)", 24, 36, "exif2"},
+      {"EXIF 3 JPEG (rotate 180)", 24, 36, "exif3"},
+      {"EXIF 4 JPEG (flip)", 24, 36, "exif4"},
+      {"EXIF 7 JPEG (transverse)", 24, 36, "exif7"},
+      {"EXIF 8 JPEG (rotate ccw)", 24, 36, "exif8"},
+      {"EXIF 6 JPEG (rotate cw)", 50, 70, "exif6"},
+      {"EXIF 5 JPEG (transpose)", 40, 90, "exif5"},
   };
   nlohmann::json paths = nlohmann::json::array(), make = nlohmann::json::array();
   for (size_t i = 0; i < images.size(); ++i) {
     const auto& im = images[i];
-    auto path = tmp.file("img" + std::to_string(i) + (im.kind == "jpeg" ? ".jpg" : ".png"));
+    const bool jpeg = im.kind == "jpeg" || im.kind.rfind("exif", 0) == 0;
+    auto path = tmp.file("img" + std::to_string(i) + (jpeg ? ".jpg" : ".png"));
     if (im.kind == "png")
       write_png(path, im.h, im.w, 10 + i);
     else if (im.kind == "jpeg")
@@ -119,8 +128,9 @@ TEST(HfParity, Preprocessing) {
     std::string k = std::to_string(i), what = images[i].what;
     auto bytes = sensvla::testing::read_bytes(paths[i]);
     const auto* data = reinterpret_cast<const uint8_t*>(bytes.data());
-    auto decoded = images[i].kind == "jpeg" ? io::decode_jpeg(data, bytes.size(), paths[i])
-                                            : io::decode_png(data, bytes.size(), paths[i]);
+    const bool jpeg = images[i].kind == "jpeg" || images[i].kind.rfind("exif", 0) == 0;
+    auto decoded = jpeg ? io::decode_jpeg(data, bytes.size(), paths[i]) : io::decode_png(data, bytes.size(), paths[i]);
+    if (jpeg) io::apply_exif_orientation(io::jpeg_exif_orientation(data, bytes.size()), &decoded);
     auto rgb = torch::from_blob(decoded.pixels.data(), {decoded.height, decoded.width, 3}, torch::kUInt8).clone();
     EXPECT_TRUE(torch::equal(rgb, t["decoded_pil." + k])) << what << ": decoded pixels differ from PIL's";
     // torchvision hands 16-bit PNGs over as uint16, which the processor then
@@ -152,14 +162,15 @@ TEST(HfParity, Preprocessing) {
       slow_note = torch::equal(slow, pre.pixel_values) ? "identical" : buf;
     }
     const auto& entry = ref["images"][i];
-    auto [h, w] = smart_resize(images[i].h, images[i].w, 32, config.image.min_pixels, config.image.max_pixels);
+    auto [h, w] = smart_resize(rgb.size(0), rgb.size(1), 32, config.image.min_pixels, config.image.max_pixels);
     EXPECT_EQ(entry["transformers"], nlohmann::json({h, w})) << what;
     bool qvu = entry.contains("qwen_vl_utils") && entry["qwen_vl_utils"] == nlohmann::json({h, w});
     agree_qvu += qvu;
     std::string qvu_note = qvu ? "agrees" : "differs: " + entry.value("qwen_vl_utils", nlohmann::json()).dump() + " (h, w)";
     std::printf("[preprocess] %-26s %4dx%-4d -> %4lldx%-4lld grid [1, %lld, %lld]; pixel_values %s; "
                 "qwen-vl-utils %s; PIL backend %s\n",
-                what.c_str(), images[i].w, images[i].h, static_cast<long long>(w), static_cast<long long>(h),
+                what.c_str(), static_cast<int>(rgb.size(1)), static_cast<int>(rgb.size(0)), static_cast<long long>(w),
+                static_cast<long long>(h),
                 static_cast<long long>(pre.grid[1]), static_cast<long long>(pre.grid[2]),
                 same ? "identical" : "DIFFER", qvu_note.c_str(),
                 slow_note.c_str());
@@ -170,6 +181,12 @@ TEST(HfParity, Preprocessing) {
     }
   }
   EXPECT_EQ(agree_qvu, static_cast<int>(images.size()) - 1);
+  // `vlm forward` decodes files the same way (EXIF orientation included).
+  const size_t exif = images.size() - 2;
+  auto r = ours(dir, {paths[exif].get<std::string>()}, "x", tmp.file("exif.safetensors"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(torch::equal(read_tensors(tmp.file("exif.safetensors"))["pixel_values"],
+                           t["fast." + std::to_string(exif) + ".pixel_values"]));
   std::fflush(stdout);
 }
 
