@@ -1,4 +1,4 @@
 add_executable(bench_vlm bench_vlm.cpp)
-target_link_libraries(bench_vlm PRIVATE sensvla_vlm)
+target_link_libraries(bench_vlm PRIVATE sensvla_vlm nlohmann_json::nlohmann_json)
 target_precompile_headers(bench_vlm REUSE_FROM sensvla_pch)
 sensvla_warnings(bench_vlm)

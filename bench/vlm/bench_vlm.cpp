@@ -10,6 +10,19 @@
 //       RSS) unless --dir names an existing one, deleted afterwards unless
 //       --keep. Reports the kept tensors' bytes against peak RSS after the
 //       truncated load with every kept page touched, then forward ms in bf16.
+//
+// The comparison with transformers (scripts/reference/bench_vlm_hf.py drives
+// it, each side in its own process so that peak RSS is its own):
+//   bench_vlm write-tiny DIR | write-2b DIR     random checkpoints (f32 / bf16)
+//   bench_vlm inputs DIR OUT.safetensors
+//       the standard input, preprocessed by us for DIR's image config:
+//       input_ids [T], pixel_values [N, 1536], image_grid_thw [2, 3]
+//   bench_vlm forward DIR --inputs FILE [--dtype f32|bf16] [--layers N]
+//                     [--repeats N] [--threads N] [--profile TRACE] [--json]
+//       load + forward (vision tower + decoder, no state token) on exactly
+//       those tensors: median ms after one warm-up, load s, peak RSS; the
+//       vision tower alone, timed the same way; with --profile, one more
+//       forward under the LibTorch profiler, written as a Chrome trace.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -20,6 +33,10 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <torch/csrc/autograd/profiler_legacy.h>
+
+#include "core/safetensors.h"
 #include "core/timer.h"
 #include "vlm/image_preprocess.h"
 #include "vlm/model.h"
@@ -38,6 +55,14 @@ uint64_t peak_rss() {
   while (std::getline(in, line))
     if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;
   return 0;
+}
+
+// User + system CPU time of the whole process (every thread), ms.
+double process_cpu_ms() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto ms = [](const timeval& t) { return t.tv_sec * 1e3 + t.tv_usec / 1e3; };
+  return ms(u.ru_utime) + ms(u.ru_stime);
 }
 
 BackboneInput bench_input(const Qwen3VLConfig& c, int64_t max_pixels, double* preprocess_ms) {
@@ -148,10 +173,108 @@ int bench_2b(int argc, char** argv) {
   return 0;
 }
 
-}  // namespace
+// The standard input (two 384x384 views, 24 text tokens), no state token.
+int write_inputs(const std::string& dir, const std::string& out) {
+  auto config = load_qwen3vl_config(dir);
+  double pre_ms = 0;
+  auto in = bench_input(config, 448 * 448, &pre_ms);
+  std::vector<int64_t> thw;
+  for (const auto& g : in.grids) thw.insert(thw.end(), g.begin(), g.end());
+  save_safetensors(out, {{"input_ids", torch::tensor(in.ids[0], torch::kInt64)},
+                         {"pixel_values", in.pixel_values},
+                         {"image_grid_thw", torch::tensor(thw, torch::kInt64).view({-1, 3})}});
+  return 0;
+}
 
-int main(int argc, char** argv) {
+BackboneInput read_inputs(const std::string& path) {
+  auto f = SafetensorsFile::open(path);
+  BackboneInput in;
+  auto ids = f->tensor("input_ids").contiguous();
+  in.ids = {std::vector<int64_t>(ids.data_ptr<int64_t>(), ids.data_ptr<int64_t>() + ids.numel())};
+  in.pixel_values = f->tensor("pixel_values").clone();
+  auto thw = f->tensor("image_grid_thw");
+  for (int64_t i = 0; i < thw.size(0); ++i)
+    in.grids.push_back({thw[i][0].item<int64_t>(), thw[i][1].item<int64_t>(), thw[i][2].item<int64_t>()});
+  return in;
+}
+
+int bench_forward(int argc, char** argv) {
+  if (argc < 3) return 2;
+  const std::string dir = argv[2];
+  const std::string dtype = flag(argc, argv, "--dtype", "f32");
+  const int repeats = std::stoi(flag(argc, argv, "--repeats", "3"));
+  const int threads = std::stoi(flag(argc, argv, "--threads", "0"));
+  if (threads > 0) {
+    at::set_num_threads(threads);
+    at::set_num_interop_threads(1);
+  }
+  Qwen3VLOptions o;
+  o.n_layers = std::stoll(flag(argc, argv, "--layers", "0"));
+  o.dtype = dtype == "bf16" ? torch::kBFloat16 : torch::kFloat32;
+  o.state_mlp_hidden = 0;
+  Stopwatch load;
+  auto m = load_qwen3vl(dir, o).model;
+  m->eval();
+  const double load_s = load.seconds();
+  auto in = read_inputs(flag(argc, argv, "--inputs", ""));
+  int64_t tokens = 0;
+  std::vector<double> ms, cpu_ms, vision_ms;
+  {
+    torch::NoGradGuard no_grad;
+    tokens = m->forward(in).hidden.size(1);  // warm-up
+    for (int i = 0; i < repeats; ++i) {
+      double cpu = process_cpu_ms();
+      Stopwatch w;
+      auto out = m->forward(in);
+      ms.push_back(w.millis());
+      cpu_ms.push_back(process_cpu_ms() - cpu);
+    }
+    for (int i = 0; i < repeats; ++i) {
+      Stopwatch w;
+      auto out = m->visual(in.pixel_values, in.grids);
+      vision_ms.push_back(w.millis());
+    }
+    const std::string trace = flag(argc, argv, "--profile", "");
+    if (!trace.empty()) {
+      torch::autograd::profiler::RecordProfile guard(trace);
+      m->forward(in);
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  nlohmann::json r = {{"side", "ours"},
+                      {"dtype", dtype},
+                      {"layers", m->n_layers()},
+                      {"tokens", tokens},
+                      {"threads", at::get_num_threads()},
+                      {"ms", ms},
+                      {"median_ms", median(ms)},
+                      {"cpu_ms", cpu_ms},
+                      {"vision_ms", vision_ms},
+                      {"vision_median_ms", median(vision_ms)},
+                      {"load_s", load_s},
+                      {"peak_rss_bytes", peak_rss()}};
+  if (has(argc, argv, "--json"))
+    std::printf("%s\n", r.dump().c_str());
+  else
+    std::printf(
+        "ours %s, %lld blocks, %lld tokens, %d threads: forward %.1f ms (vision tower %.1f ms; medians of %d), "
+        "load %.2f s, peak RSS %.3f GB\n",
+        dtype.c_str(), static_cast<long long>(m->n_layers()), static_cast<long long>(tokens), at::get_num_threads(),
+        median(ms), median(vision_ms), repeats, load_s, peak_rss() / 1e9);
+  return 0;
+}
+
+int run(int argc, char** argv) {
   std::string mode = argc > 1 ? argv[1] : "";
+  if (mode == "forward") return bench_forward(argc, argv);
+  if (mode == "inputs" && argc > 3) return write_inputs(argv[2], argv[3]);
+  if (mode == "write-tiny" && argc > 2) {
+    write_random_checkpoint(argv[2], tiny_qwen3vl_config(), {});
+    return 0;
+  }
   if (mode == "tiny") return bench_tiny(std::stoi(flag(argc, argv, "--repeats", "5")));
   if (mode == "2b") return bench_2b(argc, argv);
   if (mode == "write-2b" && argc > 2) {
@@ -161,6 +284,21 @@ int main(int argc, char** argv) {
     write_random_checkpoint(argv[2], qwen3vl_2b_config(), o);
     return 0;
   }
-  std::fprintf(stderr, "usage: bench_vlm tiny [--repeats N] | 2b [--layers N] [--repeats N] [--dir DIR] [--keep]\n");
+  std::fprintf(stderr,
+               "usage: bench_vlm tiny [--repeats N] | 2b [--layers N] [--repeats N] [--dir DIR] [--keep]\n"
+               "       bench_vlm write-tiny DIR | write-2b DIR | inputs DIR OUT.safetensors\n"
+               "       bench_vlm forward DIR --inputs FILE [--dtype f32|bf16] [--layers N] [--repeats N] "
+               "[--threads N] [--json]\n");
   return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_vlm: %s\n", e.what());
+    return 2;
+  }
 }
