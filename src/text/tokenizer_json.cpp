@@ -75,11 +75,19 @@ void read_pre_tokenizer(const json& node, const Context& ctx, TokenizerSpec* spe
   ctx.expect_bool(steps[1], key, "use_regex", false);
 }
 
-// The decoder and post-processor only matter for offsets or must be ByteLevel.
+// The decoder and post-processor must be ByteLevel (or absent). Their
+// add_prefix_space, trim_offsets and use_regex flags only shape offsets (the
+// ByteLevel decoder maps characters to bytes whatever they say), so any
+// boolean is accepted: transformers 5 writes them as true when it re-saves
+// a Qwen3 tokenizer.json, and the ids and decoded text stay the same.
 void read_byte_level_or_null(const json& node, const char* key, const Context& ctx) {
   if (node.is_null()) return;
   ctx.expect_type(node, key, "ByteLevel");
-  ctx.expect_bool(node, key, "add_prefix_space", false);
+  for (const char* field : {"add_prefix_space", "trim_offsets", "use_regex"}) {
+    if (node.contains(field) && !node[field].is_null() && !node[field].is_boolean()) {
+      ctx.fail(std::string(key) + "." + field, "expected a boolean, found " + Context::quote(node[field]));
+    }
+  }
 }
 
 std::string token_bytes(const std::string& spelled, const std::string& key, const Context& ctx) {

@@ -31,6 +31,24 @@ bool contains(const std::string& haystack, const std::string& needle) {
 
 TEST(TokenizerJson, AcceptsTheSupportedShape) { EXPECT_EQ(load_error(tiny_tokenizer_json({{"a", "b"}})), ""); }
 
+// transformers 5 re-saves tokenizer.json with the decoder's and the
+// post-processor's ByteLevel flags set to true: same ids, same text.
+TEST(TokenizerJson, AcceptsByteLevelOffsetFlagsOnDecoderAndPostProcessor) {
+  json plain = tiny_tokenizer_json({{"a", "b"}});
+  json resaved = plain;
+  for (const char* key : {"decoder", "post_processor"}) {
+    resaved[key] = {{"type", "ByteLevel"}, {"add_prefix_space", true}, {"trim_offsets", true}, {"use_regex", true}};
+  }
+  Tokenizer a(parse_tokenizer_json(plain.dump(), "plain.json"));
+  Tokenizer b(parse_tokenizer_json(resaved.dump(), "resaved.json"));
+  for (const std::string text : {"ab ab", " a  b\n", "<|im_start|>ba"}) {
+    EXPECT_EQ(a.encode(text), b.encode(text)) << text;
+    EXPECT_EQ(a.decode(a.encode(text)), b.decode(b.encode(text))) << text;
+  }
+  resaved["decoder"]["trim_offsets"] = "yes";
+  EXPECT_TRUE(contains(load_error(resaved), "decoder.trim_offsets: expected a boolean")) << load_error(resaved);
+}
+
 TEST(TokenizerJson, RejectsOtherNormalizers) {
   json j = tiny_tokenizer_json({});
   j["normalizer"] = {{"type", "NFKC"}};
