@@ -23,52 +23,54 @@ struct Args {
   bool json = false;
 };
 
-nlohmann::json to_json(const lidar::PillarBenchResult& r, const lidar::PillarBenchOptions& o, const Config& c) {
-  nlohmann::json j = {{"points", r.points},
-                      {"pillars", r.pillars},
-                      {"ms_median", r.cpu_ms_median},
-                      {"thread_cpu_ms_median", r.cpu_thread_ms_median},
-                      {"threads", o.threads},
-                      {"repeats", o.repeats},
-                      {"config", c.name},
-                      {"grid", {c.lidar.grid_x(), c.lidar.grid_y()}},
-                      {"tensor_path_device", o.device},
-                      {"tensor_path_ms_median", r.tensor_ms_median},
-                      {"dropped", {{"non_finite", r.stats.non_finite},
-                                   {"out_of_range", r.stats.out_of_range},
-                                   {"over_point_cap", r.stats.over_point_cap},
-                                   {"in_dropped_pillars", r.stats.in_dropped_pillars},
-                                   {"pillars_dropped", r.stats.pillars_dropped}}}};
-  if (r.reference_ms_median > 0) {
-    j["reference_ms_median"] = r.reference_ms_median;
-    j["speedup_vs_reference"] = r.reference_ms_median / r.cpu_ms_median;
-    j["reference_thread_cpu_ms_median"] = r.reference_thread_ms_median;
+nlohmann::json to_json(const lidar::PillarBenchResult& result, const lidar::PillarBenchOptions& options,
+                       const Config& config) {
+  nlohmann::json j = {{"points", result.points},
+                      {"pillars", result.pillars},
+                      {"ms_median", result.cpu_ms_median},
+                      {"thread_cpu_ms_median", result.cpu_thread_ms_median},
+                      {"threads", options.threads},
+                      {"repeats", options.repeats},
+                      {"config", config.name},
+                      {"grid", {config.lidar.grid_x(), config.lidar.grid_y()}},
+                      {"tensor_path_device", options.device},
+                      {"tensor_path_ms_median", result.tensor_ms_median},
+                      {"dropped", {{"non_finite", result.stats.non_finite},
+                                   {"out_of_range", result.stats.out_of_range},
+                                   {"over_point_cap", result.stats.over_point_cap},
+                                   {"in_dropped_pillars", result.stats.in_dropped_pillars},
+                                   {"pillars_dropped", result.stats.pillars_dropped}}}};
+  if (result.reference_ms_median > 0) {
+    j["reference_ms_median"] = result.reference_ms_median;
+    j["speedup_vs_reference"] = result.reference_ms_median / result.cpu_ms_median;
+    j["reference_thread_cpu_ms_median"] = result.reference_thread_ms_median;
   }
-  if (o.encoder) {
-    j["encoder_ms_median"] = r.encoder_ms_median;
-    j["encoder_thread_cpu_ms_median"] = r.encoder_thread_ms_median;
-    j["tokens_ms_median"] = r.tokens_ms_median;
-    j["lidar_path_ms_median"] = r.path_ms_median;
-    j["bev_shape"] = {r.bev_channels, r.bev_height, r.bev_width};
+  if (options.encoder) {
+    j["encoder_ms_median"] = result.encoder_ms_median;
+    j["encoder_thread_cpu_ms_median"] = result.encoder_thread_ms_median;
+    j["tokens_ms_median"] = result.tokens_ms_median;
+    j["lidar_path_ms_median"] = result.path_ms_median;
+    j["bev_shape"] = {result.bev_channels, result.bev_height, result.bev_width};
   }
   return j;
 }
 
-void print_human(const lidar::PillarBenchResult& r, const lidar::PillarBenchOptions& o, const Config& c) {
-  std::printf("pillars (%s, %d x %d grid): %lld points -> %lld pillars\n", c.name.c_str(), c.lidar.grid_x(),
-              c.lidar.grid_y(), static_cast<long long>(r.points), static_cast<long long>(r.pillars));
-  std::printf("  cpu fast path, %d thread(s): %.3f ms median (calling thread's CPU time %.3f ms)\n", o.threads,
-              r.cpu_ms_median, r.cpu_thread_ms_median);
-  std::printf("  tensor-op path (%s):        %.3f ms median\n", o.device.c_str(), r.tensor_ms_median);
-  if (r.reference_ms_median > 0) {
-    std::printf("  naive reference:            %.3f ms median (fast path %.1fx faster)\n", r.reference_ms_median,
-                r.reference_ms_median / r.cpu_ms_median);
+void print_human(const lidar::PillarBenchResult& result, const lidar::PillarBenchOptions& options,
+                 const Config& config) {
+  std::printf("pillars (%s, %d x %d grid): %lld points -> %lld pillars\n", config.name.c_str(), config.lidar.grid_x(),
+              config.lidar.grid_y(), static_cast<long long>(result.points), static_cast<long long>(result.pillars));
+  std::printf("  cpu fast path, %d thread(s): %.3f ms median (calling thread's CPU time %.3f ms)\n", options.threads,
+              result.cpu_ms_median, result.cpu_thread_ms_median);
+  std::printf("  tensor-op path (%s):        %.3f ms median\n", options.device.c_str(), result.tensor_ms_median);
+  if (result.reference_ms_median > 0) {
+    std::printf("  naive reference:            %.3f ms median (fast path %.1fx faster)\n", result.reference_ms_median,
+                result.reference_ms_median / result.cpu_ms_median);
   }
-  if (o.encoder) {
+  if (options.encoder) {
     std::printf("  encoder -> B [%lld, %lld, %lld] (%s): %.3f ms; BEV tokens %.3f ms; whole path %.3f ms\n",
-                static_cast<long long>(r.bev_channels), static_cast<long long>(r.bev_height),
-                static_cast<long long>(r.bev_width), o.device.c_str(), r.encoder_ms_median, r.tokens_ms_median,
-                r.path_ms_median);
+                static_cast<long long>(result.bev_channels), static_cast<long long>(result.bev_height),
+                static_cast<long long>(result.bev_width), options.device.c_str(), result.encoder_ms_median, result.tokens_ms_median,
+                result.path_ms_median);
   }
 }
 

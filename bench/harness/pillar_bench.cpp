@@ -64,10 +64,10 @@ struct Timer {
 };
 
 
-void bench_model(const Config& config, const PillarBenchOptions& o, Pillariser& pillariser,
-                 const torch::Tensor& cloud, Timer& timer, PillarBenchResult& r) {
+void bench_model(const Config& config, const PillarBenchOptions& options, Pillariser& pillariser,
+                 const torch::Tensor& cloud, Timer& timer, PillarBenchResult& result) {
   torch::NoGradGuard no_grad;
-  auto device = parse_device(o.device);
+  auto device = parse_device(options.device);
   PointPillarsEncoder encoder(config.lidar);
   BevTokenizer tokenizer(config);
   encoder->freeze();
@@ -77,13 +77,14 @@ void bench_model(const Config& config, const PillarBenchOptions& o, Pillariser& 
   auto points = cloud.to(device);
   auto pillars = pillariser.run(points);
   torch::Tensor bev;
-  r.encoder_ms_median = timer.median_ms(o.repeats, [&] { bev = encoder->forward(pillars); });
-  r.encoder_thread_ms_median = timer.last_thread_cpu_ms;
-  r.tokens_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(bev); });
-  r.path_ms_median = timer.median_ms(o.repeats, [&] { tokenizer->forward(encoder->forward(pillariser.run(points))); });
-  r.bev_channels = bev.size(1);
-  r.bev_height = bev.size(2);
-  r.bev_width = bev.size(3);
+  result.encoder_ms_median = timer.median_ms(options.repeats, [&] { bev = encoder->forward(pillars); });
+  result.encoder_thread_ms_median = timer.last_thread_cpu_ms;
+  result.tokens_ms_median = timer.median_ms(options.repeats, [&] { tokenizer->forward(bev); });
+  result.path_ms_median =
+      timer.median_ms(options.repeats, [&] { tokenizer->forward(encoder->forward(pillariser.run(points))); });
+  result.bev_channels = bev.size(1);
+  result.bev_height = bev.size(2);
+  result.bev_width = bev.size(3);
 }
 
 }  // namespace
@@ -92,32 +93,32 @@ int64_t pillar_bench_runs(const PillarBenchOptions& o) {
   return 2 * o.repeats + (o.reference ? 3 : 0) + (o.encoder ? 3 * o.repeats : 0);
 }
 
-PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOptions& o,
+PillarBenchResult run_pillar_bench(const Config& config, const PillarBenchOptions& options,
                                    const std::function<void()>& tick) {
-  if (o.points < 1) throw_bad_input("--points: expected a positive count, got " + std::to_string(o.points));
-  if (o.threads < 1) throw_bad_input("--threads: expected a positive count, got " + std::to_string(o.threads));
-  if (o.repeats < 1) throw_bad_input("--repeats: expected a positive count, got " + std::to_string(o.repeats));
-  auto device = parse_device(o.device);
+  if (options.points < 1) throw_bad_input("--points: expected a positive count, got " + std::to_string(options.points));
+  if (options.threads < 1) throw_bad_input("--threads: expected a positive count, got " + std::to_string(options.threads));
+  if (options.repeats < 1) throw_bad_input("--repeats: expected a positive count, got " + std::to_string(options.repeats));
+  auto device = parse_device(options.device);
   int threads_before = at::get_num_threads();
-  at::set_num_threads(o.threads);
+  at::set_num_threads(options.threads);
   Pillariser pillariser(config.lidar);
-  auto cloud = synthetic_cloud(config.lidar, o.points, o.seed);
+  auto cloud = synthetic_cloud(config.lidar, options.points, options.seed);
   PillarBenchResult r;
-  r.points = o.points;
+  r.points = options.points;
   Timer cpu_timer{false, tick};
   Pillars pillars;
-  r.cpu_ms_median = cpu_timer.median_ms(o.repeats, [&] { pillars = pillariser.run_cpu(cloud); });
+  r.cpu_ms_median = cpu_timer.median_ms(options.repeats, [&] { pillars = pillariser.run_cpu(cloud); });
   r.cpu_thread_ms_median = cpu_timer.last_thread_cpu_ms;
   r.pillars = pillars.coords.size(0);
   r.stats = pillars.stats;
   Timer device_timer{device.is_cuda(), tick};
   auto on_device = cloud.to(device);
-  r.tensor_ms_median = device_timer.median_ms(o.repeats, [&] { pillariser.run_tensor(on_device); });
-  if (o.reference) {
+  r.tensor_ms_median = device_timer.median_ms(options.repeats, [&] { pillariser.run_tensor(on_device); });
+  if (options.reference) {
     r.reference_ms_median = cpu_timer.median_ms(3, [&] { pillarise_reference(pillariser.grid(), cloud); });
     r.reference_thread_ms_median = cpu_timer.last_thread_cpu_ms;
   }
-  if (o.encoder) bench_model(config, o, pillariser, cloud, device_timer, r);
+  if (options.encoder) bench_model(config, options, pillariser, cloud, device_timer, r);
   at::set_num_threads(threads_before);
   return r;
 }

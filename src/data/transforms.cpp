@@ -129,18 +129,18 @@ void denormalize_sample(Sample& s, const NormStats& stats) {
   s.normalized = false;
 }
 
-std::vector<Transform> make_pipeline(const TransformOptions& o, std::shared_ptr<const NormStats> stats) {
+std::vector<Transform> make_pipeline(const TransformOptions& options, std::shared_ptr<const NormStats> stats) {
   std::vector<Transform> p;
-  if (o.image_width > 0 && o.image_height > 0)
-    p.push_back({"resize", [o](Sample& s, Rng&) { resize_images(s, o.image_width, o.image_height); }});
-  if (o.blur_sigma > 0) p.push_back({"img-blur", [o](Sample& s, Rng&) { blur_images(s, o.blur_sigma); }});
-  if (o.no_cam) p.push_back({"no-cam", [](Sample& s, Rng&) { drop_cameras(s); }});
-  if (o.history_step_dropout > 0)
-    p.push_back({"history-step-dropout", [o](Sample& s, Rng& r) { drop_history_steps(s, o.history_step_dropout, r); }});
-  if (o.history_full_dropout > 0)
-    p.push_back({"history-dropout", [o](Sample& s, Rng& r) { drop_history(s, o.history_full_dropout, r); }});
-  if (o.no_state_hist) p.push_back({"no-state-hist", [](Sample& s, Rng&) { mask_history(s); }});
-  if (o.normalize) {
+  if (options.image_width > 0 && options.image_height > 0)
+    p.push_back({"resize", [options](Sample& s, Rng&) { resize_images(s, options.image_width, options.image_height); }});
+  if (options.blur_sigma > 0) p.push_back({"img-blur", [options](Sample& s, Rng&) { blur_images(s, options.blur_sigma); }});
+  if (options.no_cam) p.push_back({"no-cam", [](Sample& s, Rng&) { drop_cameras(s); }});
+  if (options.history_step_dropout > 0)
+    p.push_back({"history-step-dropout", [options](Sample& s, Rng& r) { drop_history_steps(s, options.history_step_dropout, r); }});
+  if (options.history_full_dropout > 0)
+    p.push_back({"history-dropout", [options](Sample& s, Rng& r) { drop_history(s, options.history_full_dropout, r); }});
+  if (options.no_state_hist) p.push_back({"no-state-hist", [](Sample& s, Rng&) { mask_history(s); }});
+  if (options.normalize) {
     if (!stats) throw_bad_input("transforms: normalisation requested but no statistics were loaded");
     p.push_back({"normalize", [stats](Sample& s, Rng&) { normalize_sample(s, *stats); }});
   }

@@ -248,34 +248,34 @@ void write_eval_files(const nlohmann::json& metrics, const std::string& dir) {
   write_file_atomic(dir + "/metrics.json", metrics.dump(2) + "\n");
 }
 
-nlohmann::json evaluate(const EvalOptions& o) {
+nlohmann::json evaluate(const EvalOptions& options) {
   Stopwatch watch;
-  if (o.out_dir.empty()) throw_bad_input("--out: an output directory is required");
-  if (o.stride < 1) throw_bad_input("--stride: " + std::to_string(o.stride) + ", expected at least 1");
-  if (o.draws < 1) throw_bad_input("--samples: " + std::to_string(o.draws) + ", expected at least 1 draw per sample");
-  if (!(o.blur_sigma > 0)) throw_bad_input("--blur-sigma: expected a positive number of pixels");
-  if (o.ablations.empty()) throw_bad_input("--ablations: expected at least one of full,img-blur,no-state-hist,no-bev,no-cam");
-  for (const auto& a : o.ablations) {
+  if (options.out_dir.empty()) throw_bad_input("--out: an output directory is required");
+  if (options.stride < 1) throw_bad_input("--stride: " + std::to_string(options.stride) + ", expected at least 1");
+  if (options.draws < 1) throw_bad_input("--samples: " + std::to_string(options.draws) + ", expected at least 1 draw per sample");
+  if (!(options.blur_sigma > 0)) throw_bad_input("--blur-sigma: expected a positive number of pixels");
+  if (options.ablations.empty()) throw_bad_input("--ablations: expected at least one of full,img-blur,no-state-hist,no-bev,no-cam");
+  for (const auto& a : options.ablations) {
     if (std::find(all_ablations().begin(), all_ablations().end(), a) == all_ablations().end())
       throw_bad_input("--ablations: unknown ablation \"" + a + "\", expected full,img-blur,no-state-hist,no-bev,no-cam");
   }
-  if (o.threads > 0) torch::set_num_threads(o.threads);
+  if (options.threads > 0) torch::set_num_threads(options.threads);
 
-  const policy::PolicyState state = policy::read_policy_state(o.checkpoint_dir);
+  const policy::PolicyState state = policy::read_policy_state(options.checkpoint_dir);
   const auto& config = state.config;
   const std::string tokenizer_path = (fs::path(state.vlm_dir) / "tokenizer.json").string();
   if (!fs::exists(tokenizer_path)) throw_bad_input(tokenizer_path + ": missing (the VLM checkpoint's tokenizer)");
   auto tokenizer = text::Tokenizer::load(tokenizer_path);
 
   data::DatasetOptions dopt;
-  dopt.dir = o.data_dir;
+  dopt.dir = options.data_dir;
   dopt.config = config.data;
-  dopt.split_file = o.split_file;
-  dopt.quiet = o.quiet;
+  dopt.split_file = options.split_file;
+  dopt.quiet = options.quiet;
   data::Dataset dataset(dopt);
   const int64_t val_samples = static_cast<int64_t>(dataset.samples(data::Split::Val).size());
   if (val_samples == 0) {
-    throw_bad_input(o.data_dir + ": no usable validation samples (" +
+    throw_bad_input(options.data_dir + ": no usable validation samples (" +
                     std::to_string(dataset.samples(data::Split::Train).size()) +
                     " training samples; see `sensvla index` for the discard report)");
   }
@@ -284,30 +284,30 @@ nlohmann::json evaluate(const EvalOptions& o) {
     const NormStats data_stats = dataset.compute_stats();
     const std::string diff = policy::norm_stats_difference(state.stats, data_stats);
     if (!diff.empty()) {
-      if (!o.allow_other_data) {
-        throw_bad_input(o.checkpoint_dir + "/state.json: " + diff +
+      if (!options.allow_other_data) {
+        throw_bad_input(options.checkpoint_dir + "/state.json: " + diff +
                         " (the checkpoint was trained on other data or another split; pass --allow-other-data to evaluate anyway)");
       }
       stats_note = "differ from the data's training split (" + diff + "); the checkpoint's are used";
     }
-  } else if (!o.allow_other_data) {
-    throw_bad_input(o.data_dir + ": no training split to check the checkpoint's statistics against; pass --allow-other-data");
+  } else if (!options.allow_other_data) {
+    throw_bad_input(options.data_dir + ": no training split to check the checkpoint's statistics against; pass --allow-other-data");
   }
 
-  const torch::Device device(o.device);
+  const torch::Device device(options.device);
   policy::PolicyModel model = policy::load_policy_model(state, device);
   model->eval();
   const auto stats = std::make_shared<const NormStats>(state.stats);
   const nlohmann::json trainer = state.json.value("trainer", nlohmann::json::object());
 
   std::vector<std::string> ablations;
-  for (const auto& a : o.ablations)
+  for (const auto& a : options.ablations)
     if (!(a == "no-bev" && model->kind == policy::ModelKind::Baseline)) ablations.push_back(a);
 
-  Run run{o, state, model, *tokenizer, dataset, stats};
-  run.seed = static_cast<uint64_t>(o.seed >= 0 ? o.seed : config.flow.noise_seed);
-  const int64_t strided = (val_samples + o.stride - 1) / o.stride;
-  run.samples = o.max_samples > 0 ? std::min(o.max_samples, strided) : strided;
+  Run run{options, state, model, *tokenizer, dataset, stats};
+  run.seed = static_cast<uint64_t>(options.seed >= 0 ? options.seed : config.flow.noise_seed);
+  const int64_t strided = (val_samples + options.stride - 1) / options.stride;
+  run.samples = options.max_samples > 0 ? std::min(options.max_samples, strided) : strided;
   run.image_width = static_cast<int>(json_int(trainer, "image_width"));
   run.image_height = static_cast<int>(json_int(trainer, "image_height"));
 
@@ -316,11 +316,11 @@ nlohmann::json evaluate(const EvalOptions& o) {
     c10::InferenceMode inference;
     ProgressOptions po;
     po.unit = "samples";
-    po.quiet = o.quiet;
+    po.quiet = options.quiet;
     Progress progress("eval " + std::string(policy::model_kind_name(model->kind)),
                       run.samples * static_cast<int64_t>(ablations.size()), po);
     run.progress = &progress;
-    if (o.reference_path) {
+    if (options.reference_path) {
       for (const auto& a : ablations) {
         progress.set_postfix(a);
         run.one_ablation(a, &records);
@@ -334,25 +334,25 @@ nlohmann::json evaluate(const EvalOptions& o) {
   const EvalMetrics metrics = compute_metrics(records, state.stats.action);
   nlohmann::json doc = metrics_to_json(metrics);
   doc["model"] = policy::model_kind_name(model->kind);
-  doc["checkpoint"] = abs_path(o.checkpoint_dir);
-  doc["data"] = abs_path(o.data_dir);
-  doc["split"] = o.split_file.empty() ? "hash split (data.split_seed " + std::to_string(config.data.split_seed) + ")"
-                                      : abs_path(o.split_file);
+  doc["checkpoint"] = abs_path(options.checkpoint_dir);
+  doc["data"] = abs_path(options.data_dir);
+  doc["split"] = options.split_file.empty() ? "hash split (data.split_seed " + std::to_string(config.data.split_seed) + ")"
+                                      : abs_path(options.split_file);
   doc["config"] = config.name;
   doc["seed"] = run.seed;
-  doc["draws"] = o.draws;
+  doc["draws"] = options.draws;
   doc["samples"] = run.samples;
   doc["val_samples"] = val_samples;
-  doc["stride"] = o.stride;
-  doc["blur_sigma"] = o.blur_sigma;
+  doc["stride"] = options.stride;
+  doc["blur_sigma"] = options.blur_sigma;
   doc["image_size"] = {run.image_width, run.image_height};
   doc["norm_stats"] = stats_note;
   doc["seconds"] = watch.seconds();
-  doc["out"] = abs_path(o.out_dir);
+  doc["out"] = abs_path(options.out_dir);
 
-  replace_dir_atomic(o.out_dir, [&](const std::string& staging) {
+  replace_dir_atomic(options.out_dir, [&](const std::string& staging) {
     write_eval_files(doc, staging);
-    if (o.save_predictions) {
+    if (options.save_predictions) {
       std::ostringstream lines;
       for (const auto& r : records) lines << record_to_json(r).dump() << "\n";
       write_file_atomic(staging + "/predictions.jsonl", lines.str());

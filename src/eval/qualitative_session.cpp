@@ -49,29 +49,29 @@ bool parse_sample_id(const std::string& id, std::string* sequence, int64_t* t0_n
   return true;
 }
 
-VizSession::VizSession(const VizOptions& o) : options_(o) {
-  const policy::PolicyState state = policy::read_policy_state(o.checkpoint_dir);
-  const policy::ViewSize views = policy::training_view_size(state.json, o.checkpoint_dir + "/state.json");
+VizSession::VizSession(const VizOptions& options) : options_(options) {
+  const policy::PolicyState state = policy::read_policy_state(options.checkpoint_dir);
+  const policy::ViewSize views = policy::training_view_size(state.json, options.checkpoint_dir + "/state.json");
   view_width_ = views.width, view_height_ = views.height;
   model_ = policy::model_kind_name(state.kind);
-  policy_ = std::make_unique<policy::Policy>(policy::Policy::load(o.checkpoint_dir, o.device));
+  policy_ = std::make_unique<policy::Policy>(policy::Policy::load(options.checkpoint_dir, options.device));
 
   data::DatasetOptions d;
-  d.dir = o.data_dir;
+  d.dir = options.data_dir;
   d.config = state.config.data;
-  d.split_file = o.split_file;
-  d.use_cache = o.use_cache;
-  d.quiet = o.quiet;
+  d.split_file = options.split_file;
+  d.use_cache = options.use_cache;
+  d.quiet = options.quiet;
   dataset_ = std::make_unique<data::Dataset>(d);
   checked_.resize(dataset_->sequences().size());
-  if (o.allow_other_data) return;
+  if (options.allow_other_data) return;
   if (dataset_->samples(data::Split::Train).empty())
-    throw_bad_input(o.data_dir +
+    throw_bad_input(options.data_dir +
                     ": no training split to check the checkpoint's statistics against; pass --allow-other-data");
   const std::string diff = policy::norm_stats_difference(state.stats, dataset_->compute_stats());
   if (!diff.empty())
     throw_bad_input(
-        o.checkpoint_dir + "/state.json: " + diff +
+        options.checkpoint_dir + "/state.json: " + diff +
         " (the checkpoint was trained on other data or another split; pass --allow-other-data to draw anyway)");
 }
 

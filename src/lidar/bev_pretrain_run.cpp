@@ -23,22 +23,25 @@ namespace fs = std::filesystem;
 namespace sensvla::lidar {
 namespace {
 
-void check_options(const PretrainBevOptions& o) {
+void check_options(const PretrainBevOptions& options) {
   auto positive = [](int64_t v, const char* flag) {
     if (v <= 0) throw_bad_input(std::string(flag) + ": expected a positive count, got " + std::to_string(v));
   };
-  positive(o.steps, "--steps");
-  positive(o.batch, "--batch");
-  positive(o.val_samples, "--val-samples");
-  positive(o.bn_batches, "--bn-batches");
-  positive(o.workers, "--workers");
-  if (!(o.lr > 0) || !std::isfinite(o.lr)) throw_bad_input("--lr: expected a positive learning rate, got " + std::to_string(o.lr));
-  if (o.val_every < 0) throw_bad_input("--val-every: expected 0 (off) or a positive count, got " + std::to_string(o.val_every));
-  if (o.checkpoint_every < 0)
-    throw_bad_input("--checkpoint-every: expected 0 (never) or a positive count, got " + std::to_string(o.checkpoint_every));
-  if (o.threads < 0) throw_bad_input("--threads: expected 0 (default) or a positive count, got " + std::to_string(o.threads));
-  if (o.data_dir.empty()) throw_bad_input("--data: expected a dataset directory");
-  if (o.out_dir.empty()) throw_bad_input("--out: expected an output directory");
+  positive(options.steps, "--steps");
+  positive(options.batch, "--batch");
+  positive(options.val_samples, "--val-samples");
+  positive(options.bn_batches, "--bn-batches");
+  positive(options.workers, "--workers");
+  if (!(options.lr > 0) || !std::isfinite(options.lr))
+    throw_bad_input("--lr: expected a positive learning rate, got " + std::to_string(options.lr));
+  if (options.val_every < 0)
+    throw_bad_input("--val-every: expected 0 (off) or a positive count, got " + std::to_string(options.val_every));
+  if (options.checkpoint_every < 0)
+    throw_bad_input("--checkpoint-every: expected 0 (never) or a positive count, got " + std::to_string(options.checkpoint_every));
+  if (options.threads < 0)
+    throw_bad_input("--threads: expected 0 (default) or a positive count, got " + std::to_string(options.threads));
+  if (options.data_dir.empty()) throw_bad_input("--data: expected a dataset directory");
+  if (options.out_dir.empty()) throw_bad_input("--out: expected an output directory");
 }
 
 // OUT may be absent, an empty directory or an earlier pretrain-bev output
@@ -193,15 +196,15 @@ fs::path checkpoint_dir(const std::string& out) {
 }
 
 // What must match for a checkpoint to be continued.
-nlohmann::json run_identity(const PretrainBevOptions& o, size_t train_samples) {
-  return {{"steps", o.steps},
-          {"batch", o.batch},
-          {"lr", o.lr},
-          {"seed", o.seed},
-          {"balance_task_groups", o.balance_task_groups},
-          {"head_hidden", o.head_hidden},
-          {"max_label_age_s", o.max_label_age_s},
-          {"lidar", nlohmann::json::parse(config_to_json(o.config))["lidar"]},
+nlohmann::json run_identity(const PretrainBevOptions& options, size_t train_samples) {
+  return {{"steps", options.steps},
+          {"batch", options.batch},
+          {"lr", options.lr},
+          {"seed", options.seed},
+          {"balance_task_groups", options.balance_task_groups},
+          {"head_hidden", options.head_hidden},
+          {"max_label_age_s", options.max_label_age_s},
+          {"lidar", nlohmann::json::parse(config_to_json(options.config))["lidar"]},
           {"train_samples", train_samples}};
 }
 
@@ -253,78 +256,80 @@ int64_t load_checkpoint(BevPretrainer& trainer, const fs::path& dir, const nlohm
 
 }  // namespace
 
-nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
+nlohmann::json pretrain_bev(const PretrainBevOptions& options) {
   Stopwatch total;
-  check_options(o);
-  check_out_dir(o.out_dir);
-  const BevShape shape = bev_shape(o.config.lidar);  // BadInput for an unusable grid
-  if (o.threads > 0) at::set_num_threads(o.threads);
+  check_options(options);
+  check_out_dir(options.out_dir);
+  const BevShape shape = bev_shape(options.config.lidar);  // BadInput for an unusable grid
+  if (options.threads > 0) at::set_num_threads(options.threads);
 
   data::DatasetOptions dataset_options;
-  dataset_options.dir = o.data_dir;
-  dataset_options.config = o.config.data;
-  dataset_options.split_file = o.split_file;
-  dataset_options.quiet = o.quiet;
+  dataset_options.dir = options.data_dir;
+  dataset_options.config = options.config.data;
+  dataset_options.split_file = options.split_file;
+  dataset_options.quiet = options.quiet;
   data::Dataset dataset(dataset_options);
-  BevPretrainData data(dataset, o.config.lidar, o.max_label_age_s);
+  BevPretrainData data(dataset, options.config.lidar, options.max_label_age_s);
   const auto& train = data.samples(data::Split::Train);
-  const auto val = data.spread(data::Split::Val, o.val_samples);
-  if (train.empty()) throw_bad_input(o.data_dir + ": no labelled training sample (every training recording lacks kept ticks with a ground-truth BEV map)");
+  const auto val = data.spread(data::Split::Val, options.val_samples);
+  if (train.empty())
+    throw_bad_input(options.data_dir +
+                    ": no labelled training sample (every training recording lacks kept ticks with a ground-truth BEV map)");
   if (val.empty()) {
-    throw_bad_input(o.data_dir + ": no labelled validation sample (" + std::to_string(dataset.sequences().size()) +
-                    " recordings, data.val_fraction " + std::to_string(o.config.data.val_fraction) +
+    throw_bad_input(options.data_dir + ": no labelled validation sample (" + std::to_string(dataset.sequences().size()) +
+                    " recordings, data.val_fraction " + std::to_string(options.config.data.val_fraction) +
                     "; add recordings or pass --split)");
   }
   const double index_seconds = total.seconds();
 
-  torch::manual_seed(o.seed);
-  BevPretrainer trainer(o.config.lidar, data::kBevLabelClasses, o.lr, o.head_hidden);
+  torch::manual_seed(options.seed);
+  BevPretrainer trainer(options.config.lidar, data::kBevLabelClasses, options.lr, options.head_hidden);
   std::vector<LossRecord> losses;
   nlohmann::json val_curve = nlohmann::json::array();
-  const fs::path ckpt = checkpoint_dir(o.out_dir);
-  const nlohmann::json identity = run_identity(o, train.size());
+  const fs::path ckpt = checkpoint_dir(options.out_dir);
+  const nlohmann::json identity = run_identity(options, train.size());
   int64_t first_step = 0;
-  if (o.resume) {
+  if (options.resume) {
     first_step = load_checkpoint(trainer, ckpt, identity, &losses, &val_curve);
     SENSVLA_LOG(Info) << "pretrain-bev: resuming " << ckpt.string() << " at step " << first_step;
   } else if (fs::exists(ckpt)) {
     SENSVLA_LOG(Info) << "pretrain-bev: starting afresh, removing " << ckpt.string() << " (pass --resume to continue it)";
     fs::remove_all(ckpt);
   }
-  auto plan = training_plan(data, o.seed, o.steps, o.batch, o.balance_task_groups);
+  auto plan = training_plan(data, options.seed, options.steps, options.batch, options.balance_task_groups);
   plan.erase(plan.begin(), plan.begin() + std::min<int64_t>(first_step, static_cast<int64_t>(plan.size())));
-  BevBatchStream stream(data, std::move(plan), o.workers);
+  BevBatchStream stream(data, std::move(plan), options.workers);
   ProgressOptions po;
   po.unit = "step";
-  po.quiet = o.quiet;
+  po.quiet = options.quiet;
   Stopwatch train_watch;
   double val_seconds = 0, wait_seconds = 0;
   {
-    Progress progress("pretrain-bev", o.steps, po);
+    Progress progress("pretrain-bev", options.steps, po);
     progress.set(first_step);
-    for (int64_t step = first_step; step < o.steps; ++step) {
+    for (int64_t step = first_step; step < options.steps; ++step) {
       Stopwatch wait;
       auto batch = stream.next();
       wait_seconds += wait.seconds();
-      torch::manual_seed(o.seed * 1000003ull + static_cast<uint64_t>(step));  // any draw of a step repeats on resume
+      torch::manual_seed(options.seed * 1000003ull + static_cast<uint64_t>(step));  // any draw of a step repeats on resume
       if (step == 0 && batch->labels.valid.any().item<bool>()) {
         auto& l = batch->labels;
         trainer.init_height_bias(l.height.masked_select(l.valid).mean().item<double>());
       }
-      trainer.set_lr(lr_at(step, o.steps, o.lr));
+      trainer.set_lr(lr_at(step, options.steps, options.lr));
       const BevLoss loss = trainer.step(batch->points, batch->batch_index, batch->batch_size, batch->labels);
       losses.push_back({loss.total.item<double>(), loss.occupancy, loss.cls, loss.height});
       char postfix[96];
       std::snprintf(postfix, sizeof postfix, "loss %.3f", losses.back().total);
       progress.set_postfix(postfix);
       progress.advance();
-      if (o.val_every > 0 && (step + 1) % o.val_every == 0 && step + 1 < o.steps) {
+      if (options.val_every > 0 && (step + 1) % options.val_every == 0 && step + 1 < options.steps) {
         Stopwatch w;
-        auto m = metrics_json(evaluate(trainer, data, val, o.batch, o.workers).all);
+        auto m = metrics_json(evaluate(trainer, data, val, options.batch, options.workers).all);
         val_curve.push_back({{"step", step + 1}, {"occupancy_iou", m["occupancy_iou"]}, {"mean_iou", m["mean_iou"]}});
         val_seconds += w.seconds();
       }
-      if (o.checkpoint_every > 0 && (step + 1) % o.checkpoint_every == 0 && step + 1 < o.steps)
+      if (options.checkpoint_every > 0 && (step + 1) % options.checkpoint_every == 0 && step + 1 < options.steps)
         save_checkpoint(trainer, ckpt, step + 1, identity, losses, val_curve);
     }
     progress.finish();
@@ -334,7 +339,10 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
 
   Stopwatch bn_watch;
   {
-    BevBatchStream bn(data, training_plan(data, o.seed ^ 0x6e6f726dull, o.bn_batches, o.batch, o.balance_task_groups), o.workers);
+    BevBatchStream bn(data,
+                      training_plan(data, options.seed ^ 0x6e6f726dull, options.bn_batches, options.batch,
+                                    options.balance_task_groups),
+                      options.workers);
     trainer.recalibrate_batchnorm([&](torch::Tensor& points, torch::Tensor& index, int64_t& size) {
       auto b = bn.next();
       if (!b) return false;
@@ -344,16 +352,16 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
   }
   const double bn_seconds = bn_watch.seconds();
   Stopwatch val_watch;
-  const Evaluation evaluation = evaluate(trainer, data, val, o.batch, o.workers);
+  const Evaluation evaluation = evaluate(trainer, data, val, options.batch, options.workers);
   val_seconds += val_watch.seconds();
 
   nlohmann::json summary = {
-      {"steps", o.steps},
-      {"batch", o.batch},
-      {"lr", o.lr},
-      {"seed", o.seed},
-      {"balance_task_groups", o.balance_task_groups},
-      {"config", o.config.name},
+      {"steps", options.steps},
+      {"batch", options.batch},
+      {"lr", options.lr},
+      {"seed", options.seed},
+      {"balance_task_groups", options.balance_task_groups},
+      {"config", options.config.name},
       {"bev_shape", {shape.channels, shape.height, shape.width}},
       {"label_cell_m", data.grid().cell},
       {"samples",
@@ -366,11 +374,11 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
       {"loss", loss_json(losses)},
       {"val", metrics_json(evaluation.all)},
       {"val_curve", val_curve},
-      {"samples_per_s", static_cast<double>((o.steps - first_step) * o.batch) / std::max(1e-9, train_seconds)},
+      {"samples_per_s", static_cast<double>((options.steps - first_step) * options.batch) / std::max(1e-9, train_seconds)},
       {"resumed_at_step", first_step},
       {"threads", at::get_num_threads()},
-      {"workers", o.workers},
-      {"out", o.out_dir},
+      {"workers", options.workers},
+      {"out", options.out_dir},
       {"encoder_weights_hash", encoder_weights_hash(*trainer.encoder)}};
   // "total" is up to writing OUT (a few milliseconds for tiny).
   // "train_data_wait": of "train", the time the trainer waited for a batch;
@@ -382,7 +390,7 @@ nlohmann::json pretrain_bev(const PretrainBevOptions& o) {
   nlohmann::json groups = nlohmann::json::object();
   for (const auto& [g, m] : evaluation.by_group) groups[g] = metrics_json(m);
   summary["val"]["by_task_group"] = groups;
-  write_outputs(trainer, o.config, summary, o.out_dir);
+  write_outputs(trainer, options.config, summary, options.out_dir);
   std::error_code ec;
   fs::remove_all(ckpt, ec);
   return summary;

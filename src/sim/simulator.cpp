@@ -94,21 +94,21 @@ std::string sequence_file_name(int index, Scenario scenario) {
   return buf;
 }
 
-void validate(const SimOptions& o) {
-  if (o.scenario != "loading" && o.scenario != "driving" && o.scenario != "mixed")
-    throw_bad_input("--scenario: expected loading, driving or mixed, got '" + o.scenario + "'");
-  if (!(o.duration_s >= 1 && o.duration_s <= 3600))
-    throw_bad_input("--duration: expected 1..3600 seconds, got " + format_number("%g", o.duration_s));
-  if (!o.force_outage.empty()) {
+void validate(const SimOptions& options) {
+  if (options.scenario != "loading" && options.scenario != "driving" && options.scenario != "mixed")
+    throw_bad_input("--scenario: expected loading, driving or mixed, got '" + options.scenario + "'");
+  if (!(options.duration_s >= 1 && options.duration_s <= 3600))
+    throw_bad_input("--duration: expected 1..3600 seconds, got " + format_number("%g", options.duration_s));
+  if (!options.force_outage.empty()) {
     bool known = false;
-    for (int t = 0; t < kTopicCount; ++t) known |= o.force_outage == topic_name(t);
-    if (!known) throw_bad_input("outage topic: '" + o.force_outage + "' is not a recorded topic");
+    for (int t = 0; t < kTopicCount; ++t) known |= options.force_outage == topic_name(t);
+    if (!known) throw_bad_input("outage topic: '" + options.force_outage + "' is not a recorded topic");
   }
 }
 
 class SequenceRun {
  public:
-  SequenceRun(const SimOptions& o, int index, const std::string& path);
+  SequenceRun(const SimOptions& options, int index, const std::string& path);
   SequenceResult run();
 
  private:
@@ -155,18 +155,18 @@ class SequenceRun {
   std::vector<uint8_t> pixels_;
 };
 
-SequenceRun::SequenceRun(const SimOptions& o, int index, const std::string& path)
-    : opts_(o),
-      preset_(o.preset),
+SequenceRun::SequenceRun(const SimOptions& options, int index, const std::string& path)
+    : opts_(options),
+      preset_(options.preset),
       index_(index),
       scene_([&] {
-        Rng rng(o.seed, index, "scene");
-        return make_scene(scenario_for(o, index), rng, o.duration_s);
+        Rng rng(options.seed, index, "scene");
+        return make_scene(scenario_for(options, index), rng, options.duration_s);
       }()),
       operator_(scene_, [&] {
-        Rng rng(o.seed, index, "style");
+        Rng rng(options.seed, index, "style");
         return OperatorStyle::draw(rng);
-      }(), Rng(o.seed, index, "operator")),
+      }(), Rng(options.seed, index, "operator")),
       recorder_(path, [] {
         // zstd's fast mode: on the simulator's data (half of it the BEV
         // labels) level -3 compresses 2.2x faster than level 1 for a file
@@ -178,19 +178,19 @@ SequenceRun::SequenceRun(const SimOptions& o, int index, const std::string& path
       ring_(kRing) {
   result_.index = index, result_.path = path, result_.scenario = scenario_name(scene_.scenario);
   // Recording start: a whole second in 2020-2029 from the seed, never the wall clock.
-  result_.start_ns = (1577836800ull + stream_seed(o.seed, index, "start") % 315360000ull) * 1000000000ull;
+  result_.start_ns = (1577836800ull + stream_seed(options.seed, index, "start") % 315360000ull) * 1000000000ull;
   MachineState& s = machine_.state();
   s.x = scene_.start_x, s.y = scene_.start_y, s.yaw = scene_.start_yaw;
   s.boom = -0.3, s.bucket = 0.3;
   machine_.step(Command{}, 0.0, &scene_.world);
   for (int i = 0; i < 2; ++i) {
-    lidar_rng_[i] = Rng(o.seed, index, i ? "lidar_rear" : "lidar_front");
-    camera_rng_[i] = Rng(o.seed, index, i ? "camera_rear" : "camera_front");
+    lidar_rng_[i] = Rng(options.seed, index, i ? "lidar_rear" : "lidar_front");
+    camera_rng_[i] = Rng(options.seed, index, i ? "camera_rear" : "camera_front");
   }
   const char* imu_names[3] = {"imu_front", "imu_rear", "imu_cab"};
   for (int i = 0; i < 3; ++i) {
-    imu_rng_[i] = Rng(o.seed, index, imu_names[i]);
-    Rng bias_rng(o.seed, index, std::string(imu_names[i]) + "_bias");
+    imu_rng_[i] = Rng(options.seed, index, imu_names[i]);
+    Rng bias_rng(options.seed, index, std::string(imu_names[i]) + "_bias");
     imu_bias_[i] = ImuBias::draw(preset_.imu, bias_rng);
   }
   setup_faults();
