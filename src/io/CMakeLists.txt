@@ -28,6 +28,7 @@ if(NOT SENSVLA_MODEL_ONLY)
       mcap_writer.cpp
       msg_definitions.cpp
       ros_messages.cpp
+      runtime_messages.cpp
       pointcloud.cpp
       sources.cpp
     DEPS sensvla_core zstd::libzstd_shared fastcdr ZLIB::ZLIB PNG::PNG)

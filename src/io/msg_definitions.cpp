@@ -53,6 +53,14 @@ const std::map<std::string, std::string>& definitions() {
       {"nav_msgs/Odometry",
        "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
        "geometry_msgs/TwistWithCovariance twist\n"},
+      // What the runtime publishes besides its command (SPEC §10): /runtime/status, /policy/path.
+      {"diagnostic_msgs/KeyValue", "string key\nstring value\n"},
+      {"diagnostic_msgs/DiagnosticStatus",
+       "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\n\nbyte level\nstring name\nstring message\n"
+       "string hardware_id\ndiagnostic_msgs/KeyValue[] values\n"},
+      {"diagnostic_msgs/DiagnosticArray", "std_msgs/Header header\ndiagnostic_msgs/DiagnosticStatus[] status\n"},
+      {"geometry_msgs/PoseStamped", "std_msgs/Header header\ngeometry_msgs/Pose pose\n"},
+      {"nav_msgs/Path", "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n"},
       {"sensvla_msgs/LoaderCommand",
        "# Wheel-loader command at one 25 Hz control tick (SPEC 2); base_link is the rear body.\n"
        "std_msgs/Header header\n"
