@@ -12,7 +12,7 @@ target_include_directories(sensvla PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Link every component library that exists.
 foreach(lib sensvla_core sensvla_text sensvla_io sensvla_viz sensvla_sim sensvla_data sensvla_vlm sensvla_lidar
             sensvla_lidar_pretrain sensvla_policy sensvla_policy_data sensvla_train sensvla_eval sensvla_eval_run sensvla_pipeline
-            sensvla_runtime sensvla_bench_harness)
+            sensvla_runtime sensvla_dds sensvla_bench_harness)
   if(TARGET ${lib})
     target_link_libraries(sensvla PRIVATE ${lib})
   endif()
@@ -22,4 +22,5 @@ target_precompile_headers(sensvla REUSE_FROM sensvla_pch)
 sensvla_warnings(sensvla)
 # Commands that never include torch compile without the torch PCH (seconds, not ~10 s).
 sensvla_torch_free(cmd_bench.cpp cmd_bench_policy.cpp cmd_compare.cpp cmd_demo.cpp cmd_eval.cpp cmd_index.cpp
-                   cmd_inspect.cpp cmd_pretrain_bev.cpp cmd_simulate.cpp cmd_tokenize.cpp cmd_train.cpp cmd_viz.cpp)
+                   cmd_inspect.cpp cmd_pretrain_bev.cpp cmd_simulate.cpp cmd_tokenize.cpp cmd_train.cpp cmd_viz.cpp
+                   cmd_bridge.cpp cmd_record.cpp)

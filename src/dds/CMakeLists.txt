@@ -1,0 +1,19 @@
+# sensvla_dds: ROS 2's wire over DDS (SPEC §11, docs/dds.md) on eProsima
+# Fast DDS 2.9 (Debian libfastrtps-dev): participant, writers and readers of
+# serialized ROS 2 messages with the topic table's QoS, payload checks, the
+# recording player behind `sensvla bridge --mcap` and the recorder behind
+# `sensvla record`. Torch-free sources. Fast DDS headers are included by
+# participant.cpp only; the public headers carry none (pimpl).
+if(NOT SENSVLA_MODEL_ONLY)
+  find_package(fastrtps REQUIRED)
+  sensvla_library(sensvla_dds
+    SOURCES
+      topics.cpp
+      payload.cpp
+      participant.cpp
+      player.cpp
+      recorder.cpp
+      stop_signal.cpp
+    DEPS sensvla_io Threads::Threads)
+  target_link_libraries(sensvla_dds PRIVATE fastrtps)
+endif()
