@@ -54,11 +54,18 @@ void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, con
   out->resize(static_cast<size_t>(o - out->data()));
 }
 
-struct SampleAssembler::Wanted {
-  std::string topic;
-  MessageRef ref;
-  int camera = -1, lidar = -1;
-};
+io::ReadOptions covering_read(const std::vector<WantedMessage>& wanted) {
+  io::ReadOptions read;
+  read.start_time = UINT64_MAX;
+  read.end_time = 0;
+  for (const auto& w : wanted) {
+    read.start_time = std::min(read.start_time, w.ref.log_time);
+    read.end_time = std::max(read.end_time, w.ref.log_time);
+    if (std::find(read.topics.begin(), read.topics.end(), w.topic) == read.topics.end()) read.topics.push_back(w.topic);
+  }
+  read.prefetch = false;
+  return read;
+}
 
 SampleAssembler::SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
                                  std::shared_ptr<io::ChunkCache> chunk_cache)
@@ -74,7 +81,7 @@ void SampleAssembler::assemble(int64_t t0, Sample* out, bool with_lidar, StageTi
   Stopwatch watch;
   assemble_lowdim(r, t0, config_, out);
   if (times) times->lowdim_s += watch.seconds();
-  std::vector<Wanted> wanted;
+  std::vector<WantedMessage> wanted;
   for (int i = 0; i < Topics::kCameras; ++i) {
     const int64_t k = last_at_or_before(r.camera[i].stamps, t0);
     if (k < 0) throw_bad_input(r.path + ": no camera frame at or before t0 = " + std::to_string(t0));
@@ -114,22 +121,14 @@ void decode_camera(const io::MessageView& m, bool raw, const std::string& where,
 
 }  // namespace
 
-void SampleAssembler::read_heavy(const std::vector<Wanted>& wanted, Sample* out, bool with_lidar, StageTimes* times) {
+void SampleAssembler::read_heavy(const std::vector<WantedMessage>& wanted, Sample* out, bool with_lidar, StageTimes* times) {
   const Recording& r = *recording_;
   if (!reader_) {
     io::ReaderOptions options;
     options.chunk_cache = chunk_cache_;
     reader_ = io::McapReader::open(r.path, options);
   }
-  io::ReadOptions read;
-  read.start_time = UINT64_MAX;
-  read.end_time = 0;
-  for (const auto& w : wanted) {
-    read.start_time = std::min(read.start_time, w.ref.log_time);
-    read.end_time = std::max(read.end_time, w.ref.log_time);
-    if (std::find(read.topics.begin(), read.topics.end(), w.topic) == read.topics.end()) read.topics.push_back(w.topic);
-  }
-  read.prefetch = false;  // one small range per sample: a second thread would only add latency
+  const io::ReadOptions read = covering_read(wanted);
   const int64_t t0 = out->t0_ns;
   const Pose odom_to_lf = inverse(compose(odom_pose_at(r, t0), frame_pose(r, r.lidar_frame[0])));
   size_t found = 0;

@@ -25,6 +25,7 @@
 namespace sensvla::io {
 class ChunkCache;
 class McapReader;
+struct ReadOptions;
 namespace msg {
 struct PointCloud2;
 }
@@ -49,6 +50,20 @@ struct StageTimes {
 void compensate_sweep(const Recording& r, const io::msg::PointCloud2& cloud, const Pose& sensor_in_base,
                       const Pose& odom_to_lf, int64_t t0, std::vector<float>* out);
 
+// One heavy message a sample needs (a camera frame, a lidar sweep, a BEV
+// map), by its reference in the recording, and the slot it fills (-1: not
+// that kind).
+struct WantedMessage {
+  std::string topic;
+  MessageRef ref;
+  int camera = -1, lidar = -1;
+};
+
+// The one read that covers `wanted`: from its earliest to its latest log
+// time, its topics only, without prefetch (one small range per sample: a
+// second thread would only add latency).
+io::ReadOptions covering_read(const std::vector<WantedMessage>& wanted);
+
 class SampleAssembler {
  public:
   // `chunk_cache` may be null (every sample decompresses its chunks).
@@ -63,8 +78,7 @@ class SampleAssembler {
   const Recording& recording() const { return *recording_; }
 
  private:
-  struct Wanted;
-  void read_heavy(const std::vector<Wanted>& wanted, Sample* out, bool with_lidar, StageTimes* times);
+  void read_heavy(const std::vector<WantedMessage>& wanted, Sample* out, bool with_lidar, StageTimes* times);
 
   std::shared_ptr<const Recording> recording_;
   DataConfig config_;

@@ -75,28 +75,15 @@ void BevSampleAssembler::assemble(int64_t t0, int64_t map, const LabelGrid& grid
     throw_internal("BevSampleAssembler: map index " + std::to_string(map) + " out of range");
   }
   // The sweeps SampleAssembler takes (same window, same order), plus the map.
-  struct Wanted {
-    const char* topic;
-    MessageRef ref;
-    int lidar;  // -1: the BEV map
-  };
-  std::vector<Wanted> wanted;
+  std::vector<WantedMessage> wanted;  // lidar -1: the BEV map
   const int64_t lo = t0 - seconds_ns(config_.lidar_window_s);
   for (int i = 0; i < Topics::kLidars; ++i) {
     const auto& s = r.lidar[i];
     for (int64_t k = last_at_or_before(s.stamps, lo) + 1; k <= last_at_or_before(s.stamps, t0); ++k)
-      wanted.push_back({Topics::lidar[i], s.values[k], i});
+      wanted.push_back({Topics::lidar[i], s.values[k], -1, i});
   }
-  wanted.push_back({kGroundTruthBevTopic, index_->refs[map], -1});
-  io::ReadOptions read;
-  read.start_time = UINT64_MAX;
-  read.end_time = 0;
-  for (const auto& w : wanted) {
-    read.start_time = std::min(read.start_time, w.ref.log_time);
-    read.end_time = std::max(read.end_time, w.ref.log_time);
-    if (std::find(read.topics.begin(), read.topics.end(), w.topic) == read.topics.end()) read.topics.push_back(w.topic);
-  }
-  read.prefetch = false;  // one small range per sample
+  wanted.push_back({kGroundTruthBevTopic, index_->refs[map], -1, -1});
+  const io::ReadOptions read = covering_read(wanted);
   if (!reader_) reader_ = io::McapReader::open(r.path);
   const Pose lf_in_base = frame_pose(r, r.lidar_frame[0]);
   const Pose odom_to_lf = inverse(compose(odom_pose_at(r, t0), lf_in_base));
