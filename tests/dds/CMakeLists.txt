@@ -12,6 +12,11 @@ if(NOT SENSVLA_MODEL_ONLY)
   if(TARGET sensvla)
     add_dependencies(test_dds_cli sensvla)
   endif()
+  # The node's outputs (status, path, command) recorded live and decoded by
+  # the Python mcap + mcap-ros2-support readers; the status and path
+  # conversions by hand.
+  sensvla_test(test_dds_record_interop SOURCES test_dds_record_interop.cpp DEPS sensvla_dds Threads::Threads
+    LABELS interop)
   # Interop with an independent implementation: Cyclone DDS C (Debian
   # cyclonedds-dev) with the ROS 2 types of ros2_types.idl compiled by idlc
   # (cyclonedds-tools) at build time.

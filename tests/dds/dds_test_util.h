@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <functional>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -32,7 +33,8 @@ inline constexpr int kRoundTrip = 101, kBigCloud = 102, kMalformed = 103, kTyped
                      kIsolationA = 106, kIsolationB = 107, kLifetimes = 108, kCallbackThrows = 109, kBigEndian = 110,
                      kTypedReader = 111, kSharedMemory = 112;
 inline constexpr int kCliRoundTrip = 140, kCliStop = 141, kCliLoop = 142;
-inline constexpr int kCycloneToUs = 160, kUsToCyclone = 161, kCommands = 162, kCycloneStream = 163;
+inline constexpr int kCycloneToUs = 160, kUsToCyclone = 161, kCommands = 162, kCycloneStream = 163,
+                     kRecordInterop = 164;
 }  // namespace domains
 
 inline ParticipantOptions loopback(int domain, const std::string& name = "sensvla_test") {
