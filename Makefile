@@ -47,8 +47,11 @@ configure: setup
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
+# ctest runs $(JOBS) tests at once; one OpenMP thread each keeps LibTorch's
+# workers from waiting on each other on cores the other tests hold
+# (docs/benchmarks.md, Policy). A test that wants threads sets them itself.
 test: build
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
+	cd $(BUILD) && OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1} ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 
 bench: build
 	bash scripts/bench.sh $(BUILD)
