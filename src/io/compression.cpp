@@ -109,13 +109,6 @@ const char* compression_name(Compression c) {
   return "";
 }
 
-Compression parse_compression(const std::string& name) {
-  if (name == "zstd") return Compression::Zstd;
-  if (name == "lz4") return Compression::Lz4;
-  if (name.empty() || name == "none") return Compression::None;
-  throw_bad_input("unknown MCAP compression '" + name + "': expected zstd, lz4 or none");
-}
-
 void compress(Compression c, const uint8_t* data, size_t size, ByteBuffer* out, int level) {
   if (c == Compression::None) {
     out->resize(size);

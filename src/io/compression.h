@@ -52,8 +52,6 @@ class ByteBuffer {
 
 // The MCAP name of a compression ("", "zstd", "lz4").
 const char* compression_name(Compression c);
-// Parses an MCAP name or a CLI spelling ("none" is accepted for ""); throws BadInput.
-Compression parse_compression(const std::string& name);
 
 // Replaces *out with the compressed form of [data, data + size).
 // level: zstd level (ignored for lz4 and none).
