@@ -12,6 +12,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/timer.h"
+#include "harness/stats.h"
 #include "lidar/encoder.h"
 #include "lidar/encoder_io.h"
 #include "train/trainer.h"
@@ -21,13 +22,6 @@ namespace sensvla::bench {
 namespace fs = std::filesystem;
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // samples_per_s of every optimizer step the run logged, in step order.
 std::vector<double> step_rates(const std::string& metrics_path) {

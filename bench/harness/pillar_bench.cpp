@@ -15,6 +15,7 @@
 #include "core/device.h"
 #include "core/error.h"
 #include "core/timer.h"
+#include "harness/stats.h"
 #include "lidar/bev_tokens.h"
 #include "lidar/encoder.h"
 #include "lidar/pillars_reference.h"
@@ -29,11 +30,6 @@ double thread_cpu_ms() {
   timespec t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 struct Timer {
@@ -55,8 +51,8 @@ struct Timer {
       cpu.push_back(thread_cpu_ms() - cpu_start);
       if (tick) tick();
     }
-    last_thread_cpu_ms = median(cpu);
-    return median(ms);
+    last_thread_cpu_ms = bench::median(cpu);
+    return bench::median(ms);
   }
   void sync() const {
     if (cuda) torch::cuda::synchronize();

@@ -17,6 +17,7 @@
 #include "core/device.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "harness/stats.h"
 #include "lidar/encoder.h"
 #include "lidar/encoder_io.h"
 #include "policy/policy_impl.h"
@@ -42,19 +43,6 @@ struct ScratchDir {
   }
   std::string path;
 };
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
-}
 
 int64_t rss_kb() {
   std::ifstream in("/proc/self/status");
@@ -218,17 +206,17 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options) {
     if (name == "vlm") {
       // The tower runs inside the VLM forward; its own run gives vit, the
       // rest is the decoder (clamped: the two are separate noisy runs).
-      r.stages_ms.emplace_back("vlm", median(v));
-      r.stages_ms.emplace_back("vit", median(vit_ms));
-      r.stages_ms.emplace_back("decoder", std::max(0.0, median(v) - median(vit_ms)));
+      r.stages_ms.emplace_back("vlm", bench::median(v));
+      r.stages_ms.emplace_back("vit", bench::median(vit_ms));
+      r.stages_ms.emplace_back("decoder", std::max(0.0, bench::median(v) - bench::median(vit_ms)));
     } else {
-      r.stages_ms.emplace_back(name, median(v));
+      r.stages_ms.emplace_back(name, bench::median(v));
     }
   }
-  r.act_ms_median = median(act_ms);
-  r.act_ms_p90 = percentile(act_ms, 0.9);
+  r.act_ms_median = bench::median(act_ms);
+  r.act_ms_p90 = bench::percentile(act_ms, 0.9);
   r.act_ms_min = *std::min_element(act_ms.begin(), act_ms.end());
-  r.solve_uncached_ms_median = median(uncached_ms);
+  r.solve_uncached_ms_median = bench::median(uncached_ms);
   {
     c10::InferenceMode inference;
     StageTimes ignore;
