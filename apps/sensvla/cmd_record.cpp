@@ -59,6 +59,12 @@ void record(Args& a) {
     bar->set_postfix(text);
     bar->set(static_cast<int64_t>(r.messages));
   };
+  // One line when recording begins (scripts wait for it before signalling).
+  a.recorder.on_start = [&](int domain) {
+    if (a.quiet) return;
+    std::fprintf(stderr, "record: %zu topic(s) on domain %d (%s) -> %s for %g s\n", a.recorder.topics.size(), domain,
+                 a.transport.c_str(), a.recorder.out.c_str(), a.recorder.duration_s);
+  };
   const dds::RecorderReport report = dds::record_topics(a.recorder);
   if (bar) bar->finish();
   if (a.json) {

@@ -415,7 +415,7 @@ bool Writer::wait_for_readers(int n, int64_t timeout_ns) const {
 }
 
 bool Writer::wait_for_acknowledgments(int64_t timeout_ns) const {
-  if (!impl_ || impl_->spec.qos.reliability != Reliability::Reliable) return true;
+  if (!impl_) return true;
   const frtps::Duration_t timeout(static_cast<int32_t>(timeout_ns / 1'000'000'000),
                                   static_cast<uint32_t>(timeout_ns % 1'000'000'000));
   return impl_->writer->wait_for_acknowledgments(timeout) == ReturnCode_t::RETCODE_OK;

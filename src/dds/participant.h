@@ -148,8 +148,10 @@ class Writer {
   // Waits until at least `n` readers are matched or `timeout_ns` has passed
   // (polls every 5 ms); returns whether they are.
   bool wait_for_readers(int n, int64_t timeout_ns) const;
-  // Reliable writers: waits until every matched reader has acknowledged
-  // every sample, or `timeout_ns`; true when they have (always for best-effort).
+  // Waits until every sample has left: acknowledged by every matched reader
+  // (reliable) or handed to the transport (best-effort, whose samples Fast
+  // DDS may still hold in its send queue), or `timeout_ns`; true when so.
+  // Call before destroying a writer whose last samples matter.
   bool wait_for_acknowledgments(int64_t timeout_ns) const;
   uint64_t written() const noexcept;
   const TopicSpec& spec() const;

@@ -19,8 +19,9 @@ namespace {
 
 using Steady = std::chrono::steady_clock;
 
-// See wait_for_subscribers().
+// See wait_for_subscribers() and finish().
 constexpr int kMatchGraceMs = 250;
+constexpr int kLingerMs = 300;
 
 std::string format_number(double v) {
   char buf[32];
@@ -245,9 +246,16 @@ class Player {
   }
 
   void finish() {
-    // Reliable samples (tf_static, the prompt, events) still in flight are
-    // delivered before the writers go.
+    // Samples still in flight (reliable ones not yet acknowledged,
+    // best-effort ones still in Fast DDS's send queue) leave before the
+    // writers go.
     for (auto& [id, ch] : channels_) (void)ch.writer.wait_for_acknowledgments(1'000'000'000);
+    // Best-effort samples are never acknowledged, and a reader that learns
+    // of the writers' removal (discovery traffic, on another socket and
+    // thread) before it has processed their last samples drops those: the
+    // last message of a file was lost this way on a loaded machine. A
+    // moment's linger lets the data go first.
+    if (report_.messages > 0) std::this_thread::sleep_for(std::chrono::milliseconds(kLingerMs));
     for (auto& [id, ch] : channels_) report_.topics[ch.topic_index].matched_readers = ch.writer.matched_readers();
     if (stop_requested()) report_.stopped = true;
     update_summary();

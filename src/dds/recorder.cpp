@@ -76,6 +76,7 @@ class Recorder {
       for (size_t i = 0; i < o_.topics.size(); ++i) {
         readers.push_back(participant.create_reader(o_.topics[i], [this, i](const Sample& s) { enqueue(i, s); }, ro));
       }
+      if (o_.on_start) o_.on_start(report_.domain);
       pump(writer);
       for (size_t i = 0; i < readers.size(); ++i) collect(readers[i], &report_.topics[i]);
       readers.clear();  // no callback runs past this point

@@ -45,6 +45,8 @@ struct RecorderOptions {
   const std::atomic<bool>* stop = nullptr;
   // Called about once a second with the report so far.
   std::function<void(const struct RecorderReport&)> on_progress;
+  // Called once the readers exist (recording has begun), with the domain.
+  std::function<void(int domain)> on_start;
 };
 
 struct RecorderTopic {
