@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (const char* name : {"tiny", "sensvla-2b"}) {
-    Config config = load_config(std::string(sensvla::build_paths::source_dir()) + "/configs/" + name + ".toml");
+    Config config = load_config(sensvla::build_paths::source_path(std::string("configs/") + name + ".toml"));
     o.encoder = true;
     o.repeats = std::string(name) == "tiny" ? 20 : 5;
     auto r = lidar::run_pillar_bench(config, o);

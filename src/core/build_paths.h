@@ -5,6 +5,8 @@
 // other file with identical command lines and share the ccache entries.
 #pragma once
 
+#include <string>
+
 namespace sensvla::build_paths {
 
 // Absolute path of the source tree (no trailing slash).
@@ -15,5 +17,11 @@ const char* binary_dir();
 // (SENSVLA_PYTHON; requirements.txt), where the parity tests find their
 // references; empty when the build used another LibTorch and no Python.
 const char* python();
+
+// SOURCE_DIR/relative.
+std::string source_path(const std::string& relative);
+// The Qwen3 tokenizer.json of the pinned npm package under third_party/,
+// which the demo and the benchmarks use when none is given.
+std::string qwen3_tokenizer_json();
 
 }  // namespace sensvla::build_paths
