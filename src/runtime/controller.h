@@ -37,7 +37,7 @@
 // which inputs the mode masks, and rtc's guided prefix. The observation
 // itself must be built by the dataset pipeline's own code (data/sync.h
 // rules, data/assembler.h ego-motion compensation and history, the
-// eval/observation.h conversion), over the latest messages per stream, so
+// policy/observation.h conversion (sensvla_policy_data)), over the latest messages per stream, so
 // that the runtime cannot drift from training; nothing here reimplements
 // those rules. The chunk it yields goes back through on_chunk() with
 // obs_stamp_ns = request.obs_stamp_ns.
