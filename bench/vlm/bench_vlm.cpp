@@ -24,6 +24,7 @@
 //       vision tower alone, timed the same way; with --profile, one more
 //       forward under the LibTorch profiler, written as a Chrome trace.
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -63,6 +64,16 @@ double process_cpu_ms() {
   getrusage(RUSAGE_SELF, &u);
   auto ms = [](const timeval& t) { return t.tv_sec * 1e3 + t.tv_usec / 1e3; };
   return ms(u.ru_utime) + ms(u.ru_stime);
+}
+
+// Busy CPU time of the whole machine (every process), ms, from /proc/stat:
+// beside process_cpu_ms() it tells how much of a run other processes took.
+double machine_busy_ms() {
+  std::ifstream in("/proc/stat");
+  std::string cpu;
+  double user = 0, nice = 0, system = 0, idle = 0, iowait = 0, irq = 0, softirq = 0, steal = 0;
+  in >> cpu >> user >> nice >> system >> idle >> iowait >> irq >> softirq >> steal;
+  return (user + nice + system + irq + softirq + steal) * 1e3 / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
 BackboneInput bench_input(const Qwen3VLConfig& c, int64_t max_pixels, double* preprocess_ms) {
@@ -218,16 +229,19 @@ int bench_forward(int argc, char** argv) {
   const double load_s = load.seconds();
   auto in = read_inputs(flag(argc, argv, "--inputs", ""));
   int64_t tokens = 0;
-  std::vector<double> ms, cpu_ms, vision_ms;
+  std::vector<double> ms, cpu_ms, foreign, vision_ms;
+  const double cores = static_cast<double>(sysconf(_SC_NPROCESSORS_ONLN));
   {
     torch::NoGradGuard no_grad;
     tokens = m->forward(in).hidden.size(1);  // warm-up
     for (int i = 0; i < repeats; ++i) {
-      double cpu = process_cpu_ms();
+      double cpu = process_cpu_ms(), busy = machine_busy_ms();
       Stopwatch w;
       auto out = m->forward(in);
       ms.push_back(w.millis());
       cpu_ms.push_back(process_cpu_ms() - cpu);
+      // Share of the machine other processes used meanwhile (0 = we ran alone).
+      foreign.push_back(std::max(0.0, machine_busy_ms() - busy - cpu_ms.back()) / (ms.back() * cores));
     }
     for (int i = 0; i < repeats; ++i) {
       Stopwatch w;
@@ -252,6 +266,7 @@ int bench_forward(int argc, char** argv) {
                       {"ms", ms},
                       {"median_ms", median(ms)},
                       {"cpu_ms", cpu_ms},
+                      {"foreign", foreign},
                       {"vision_ms", vision_ms},
                       {"vision_median_ms", median(vision_ms)},
                       {"load_s", load_s},

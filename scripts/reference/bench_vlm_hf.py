@@ -8,12 +8,16 @@ forward, vision tower + decoder up to the final norm (transformers:
 Qwen3VLModel.forward with use_cache=False, no lm_head; ours:
 Qwen3VL::forward), on the CPU with the same number of torch threads on both
 sides. Each side runs in its own child process (one warm-up, then --repeats
-timed runs), --rounds times in rotating order; the figure is the median of
-all its timed runs, and its peak RSS the child's ru_maxrss (os.wait4), load
-included.
+timed runs), in rounds of rotating order. The machine is shared: every run
+records the share of the machine's CPU time other processes took meanwhile
+(/proc/stat against our own rusage), and the figures are the median and min
+of the quiet runs (< --quiet); rounds continue until each side has
+--min-quiet of them (or --max-rounds). Peak RSS is the child's ru_maxrss
+(os.wait4), load included.
 
   bench_vlm_hf.py compare --bench build/bench/vlm/bench_vlm [--repeats N]
-                  [--repeats-2b N] [--rounds N] [--layers 14] [--threads 2] [--skip-2b]
+                  [--repeats-2b N] [--rounds N] [--max-rounds N] [--min-quiet N]
+                  [--quiet F] [--layers 14] [--threads 2] [--skip-2b]
                   [--dtypes f32,bf16] [--workdir DIR] [--keep] [--json]
       writes the random checkpoints (tiny: f32, all 4 blocks; 2b: the
       Qwen3-VL-2B shapes in bf16, run truncated to --layers blocks) with
@@ -36,6 +40,14 @@ import time
 DTYPES = {"f32": "float32", "bf16": "bfloat16"}
 
 
+def machine_busy_ms():
+    """Busy CPU time of the whole machine, ms (/proc/stat)."""
+    with open("/proc/stat") as f:
+        v = [float(x) for x in f.readline().split()[1:9]]
+    user, nice, system, idle, iowait, irq, softirq, steal = v
+    return (user + nice + system + irq + softirq + steal) * 1e3 / os.sysconf("SC_CLK_TCK")
+
+
 def cmd_run(a):
     import torch
 
@@ -56,17 +68,20 @@ def cmd_run(a):
     args = {"input_ids": x["input_ids"][None], "pixel_values": x["pixel_values"].to(dtype),
             "image_grid_thw": x["image_grid_thw"], "use_cache": False,
             "mm_token_type_ids": (x["input_ids"][None] == config.image_token_id).int()}  # as the processor returns
-    ms, cpu_ms = [], []
+    ms, cpu_ms, foreign = [], [], []
+    cores = os.cpu_count()
     with torch.inference_mode():
         tokens = model.model(**args).last_hidden_state.shape[1]  # warm-up
         for _ in range(a.repeats):
-            cpu = time.process_time()
+            cpu, busy = time.process_time(), machine_busy_ms()
             t = time.perf_counter()
             model.model(**args)
             ms.append((time.perf_counter() - t) * 1e3)
             cpu_ms.append((time.process_time() - cpu) * 1e3)
+            # Share of the machine other processes used meanwhile (0 = we ran alone).
+            foreign.append(max(0.0, machine_busy_ms() - busy - cpu_ms[-1]) / (ms[-1] * cores))
     print(json.dumps({"side": a.impl, "dtype": a.dtype, "layers": config.text_config.num_hidden_layers,
-                      "tokens": tokens, "threads": torch.get_num_threads(), "ms": ms, "cpu_ms": cpu_ms,
+                      "tokens": tokens, "threads": torch.get_num_threads(), "ms": ms, "cpu_ms": cpu_ms, "foreign": foreign,
                       "median_ms": sorted(ms)[len(ms) // 2], "load_s": load_s,
                       "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
 
@@ -94,10 +109,30 @@ def check_call(argv):
         raise RuntimeError(f"{' '.join(argv)}: exit {r.returncode}: {r.stderr.strip()[-2000:]}")
 
 
+def summary(rs, quiet, min_quiet):
+    """One side's figures over its processes `rs`: the runs during which other
+    processes used less than `quiet` of the machine when there are at least
+    `min_quiet` of them, else every run (flagged)."""
+    runs = [(m, f) for r in rs for m, f in zip(r["ms"], r["foreign"])]
+    calm = [m for m, f in runs if f < quiet]
+    use = sorted(calm if len(calm) >= min_quiet else [m for m, _ in runs])
+    out = {"ms": [m for m, _ in runs], "foreign": [f for _, f in runs], "runs": len(runs), "quiet_runs": len(calm),
+           "quiet_enough": len(calm) >= min_quiet, "median_ms": use[len(use) // 2], "min_ms": use[0],
+           "load_s": sorted(r["load_s"] for r in rs)[len(rs) // 2],
+           "child_peak_rss_bytes": max(r["child_peak_rss_bytes"] for r in rs),
+           "tokens": rs[0]["tokens"], "layers": rs[0]["layers"], "threads": rs[0]["threads"]}
+    if "vision_ms" in rs[0]:
+        vision = sorted(m for r in rs for m, f in zip(r["vision_ms"], r["foreign"]) if f < quiet or not calm)
+        out["vision_median_ms"] = vision[len(vision) // 2] if vision else None
+    return out
+
+
 def measure(a, preset, ckpt, inputs, dtype, layers, repeats):
-    """--rounds rounds of one process per side, the order rotating each round
-    so that a busy spell on a shared machine is spread over the sides; per
-    side, the median of every timed run and the largest peak RSS."""
+    """Rounds of one process per side, the order rotating each round, at least
+    --rounds of them and more (up to --max-rounds) until every side has
+    --min-quiet timed runs during which other processes used less than
+    --quiet of the machine: on a shared machine the figures come from the
+    calm spells. Per side: median and min of those runs, largest peak RSS."""
     env = dict(os.environ, OMP_NUM_THREADS=str(a.threads))
     extra = ["--layers", str(layers)] if layers else []
     argv = {
@@ -109,21 +144,19 @@ def measure(a, preset, ckpt, inputs, dtype, layers, repeats):
                       "--repeats", str(repeats), "--threads", str(a.threads)] + extra
     sides = list(argv)
     runs = {s: [] for s in sides}
-    for i in range(a.rounds):
+
+    def calm(side):
+        return sum(f < a.quiet for r in runs[side] for f in r["foreign"])
+
+    i = 0
+    while i < a.rounds or (i < a.max_rounds and any(calm(s) < a.min_quiet for s in sides)):
         for side in sides[i % 3:] + sides[:i % 3]:
-            runs[side].append(child(argv[side], env))
-    out = {"preset": preset, "dtype": dtype}
-    for side, rs in runs.items():
-        ms = [m for r in rs for m in r["ms"]]
-        cpu = [m for r in rs for m in r["cpu_ms"]]
-        out[side] = {"ms": ms, "median_ms": sorted(ms)[len(ms) // 2], "min_ms": min(ms),
-                     "cpu_ms": cpu, "median_cpu_ms": sorted(cpu)[len(cpu) // 2],
-                     "load_s": sorted(r["load_s"] for r in rs)[len(rs) // 2],
-                     "child_peak_rss_bytes": max(r["child_peak_rss_bytes"] for r in rs),
-                     "tokens": rs[0]["tokens"], "layers": rs[0]["layers"], "threads": rs[0]["threads"]}
-        if "vision_median_ms" in rs[0]:
-            vision = [m for r in rs for m in r["vision_ms"]]
-            out[side]["vision_median_ms"] = sorted(vision)[len(vision) // 2]
+            if i < a.rounds or calm(side) < a.min_quiet:
+                runs[side].append(child(argv[side], env))
+        i += 1
+    out = {"preset": preset, "dtype": dtype, "rounds": i}
+    for side in sides:
+        out[side] = summary(runs[side], a.quiet, a.min_quiet)
     tokens = {out[s]["tokens"] for s in sides}
     if len(tokens) != 1:
         raise RuntimeError(f"{preset} {dtype}: the sides ran different sequence lengths {sorted(tokens)}")
@@ -135,19 +168,22 @@ def measure(a, preset, ckpt, inputs, dtype, layers, repeats):
     return out
 
 
-def table(results, threads):
+def table(results, threads, quiet):
     lines = [f"Qwen3-VL forward, 2 views 384x384 + 24-token prompt, CPU, {threads} torch threads per side: "
-             "median (min) ms over rounds x repeats; ratio = ours / theirs, of the medians (of the minima); "
+             f"median (min) ms of the runs while other processes used < {quiet:.0%} of the machine "
+             "('!': too few such runs, all runs counted); ratio = ours / theirs, of the medians (of the minima); "
              "peak RSS per process, GB",
              f"{'preset':<7} {'dtype':<5} {'blocks':>6} {'tokens':>6} {'ours':>17} {'eager':>17} {'sdpa':>17} "
-             f"{'/eager':>12} {'/sdpa':>12} {'RSS ours':>8} {'eager':>6} {'sdpa':>6}"]
+             f"{'/eager':>12} {'/sdpa':>12} {'RSS ours':>8} {'eager':>6} {'sdpa':>6}  quiet runs o/e/s"]
     for r in results:
         cell = {s: f"{r[s]['median_ms']:.1f} ({r[s]['min_ms']:.1f})" for s in ("ours", "eager", "sdpa")}
         ratio = {s: f"{r['ratio_' + s]:.2f} ({r['ratio_' + s + '_min']:.2f})" for s in ("eager", "sdpa")}
         gb = [r[s]["child_peak_rss_bytes"] / 1e9 for s in ("ours", "eager", "sdpa")]
         lines.append(f"{r['preset']:<7} {r['dtype']:<5} {r['layers']:>6} {r['tokens']:>6} {cell['ours']:>17} "
                      f"{cell['eager']:>17} {cell['sdpa']:>17} {ratio['eager']:>12} {ratio['sdpa']:>12} "
-                     f"{gb[0]:>8.2f} {gb[1]:>6.2f} {gb[2]:>6.2f}")
+                     f"{gb[0]:>8.2f} {gb[1]:>6.2f} {gb[2]:>6.2f}  "
+                     + "/".join(f"{r[s]['quiet_runs']}{'' if r[s]['quiet_enough'] else '!'}"
+                                for s in ("ours", "eager", "sdpa")))
     return "\n".join(lines)
 
 
@@ -169,14 +205,14 @@ def cmd_compare(a):
             for dtype in dtypes:
                 results.append(measure(a, preset, ckpt, inputs, dtype, layers, repeats))
                 if not a.json:
-                    print(table(results[-1:], a.threads).splitlines()[-1], file=sys.stderr, flush=True)
+                    print(table(results[-1:], a.threads, a.quiet).splitlines()[-1], file=sys.stderr, flush=True)
     finally:
         if not a.keep:
             shutil.rmtree(work, ignore_errors=True)
     if a.json:
-        print(json.dumps({"threads": a.threads, "results": results}, indent=1))
+        print(json.dumps({"threads": a.threads, "quiet": a.quiet, "results": results}, indent=1))
     else:
-        print(table(results, a.threads))
+        print(table(results, a.threads, a.quiet))
 
 
 def main():
@@ -196,7 +232,11 @@ def main():
     c.add_argument("--repeats-2b", type=int, default=3, help="timed runs per process for the 2B shape")
     c.add_argument("--layers", type=int, default=14, help="decoder blocks of the 2B shape")
     c.add_argument("--threads", type=int, default=2)
-    c.add_argument("--rounds", type=int, default=3, help="processes per side, in rotating order")
+    c.add_argument("--rounds", type=int, default=2, help="least processes per side, in rotating order")
+    c.add_argument("--max-rounds", type=int, default=8, help="most processes per side while quiet runs are missing")
+    c.add_argument("--min-quiet", type=int, default=3, help="quiet timed runs wanted per side")
+    c.add_argument("--quiet", type=float, default=0.1,
+                   help="a run is quiet when other processes used less than this share of the machine")
     c.add_argument("--dtypes", default="f32,bf16")
     c.add_argument("--skip-2b", action="store_true")
     c.add_argument("--workdir", default="")
