@@ -25,6 +25,10 @@ option(SENSVLA_SIM_PGO "Build the simulator library with a profile from a short 
 # by scripts/device/fetch-deps.sh;
 # model targets (core, vlm, lidar, policy, bench) must build without them.
 option(SENSVLA_MODEL_ONLY "Build only the model targets (no I/O libraries)" OFF)
+# The Python package's extension module (src/python). Its build needs
+# position-independent libraries, so the main build makes it in a sub-build
+# (cmake/PythonPackage.cmake, build/python) and `pip install .` in its own.
+option(SENSVLA_PYTHON_MODULE "Build the Python extension module sensvla._native" OFF)
 
 # Global so that every target compiles with identical flags and can share the
 # PCH. No absolute path goes here (core/build_paths.h holds them), so that a
@@ -42,6 +46,10 @@ include(Ccache)
 # LibTorch through CMAKE_PREFIX_PATH (e.g. a GPU machine's, whose CUDA
 # toolkit the wheel's config then uses).
 set(SENSVLA_PYTHON "" CACHE FILEPATH "Python whose torch wheel provides LibTorch")
+# `pip install .` (scikit-build-core): the interpreter that builds the package.
+if(NOT SENSVLA_PYTHON AND SKBUILD)
+  set(SENSVLA_PYTHON "${Python3_EXECUTABLE}" CACHE FILEPATH "Python whose torch wheel provides LibTorch" FORCE)
+endif()
 if(SENSVLA_PYTHON)
   include(TorchWheel)
   sensvla_torch_from_wheel(${SENSVLA_PYTHON})
@@ -101,6 +109,11 @@ endif()
 if(SENSVLA_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SENSVLA_PYTHON_MODULE)
+  add_subdirectory(src/python)
+elseif(SENSVLA_PYTHON AND NOT SENSVLA_MODEL_ONLY)
+  include(PythonPackage)
 endif()
 if(SENSVLA_BUILD_BENCH)
   add_subdirectory(bench)
