@@ -25,12 +25,14 @@ struct Args {
 };
 
 void print_human(const nlohmann::json& r) {
-  std::printf("%d sequences, %lld ticks: %lld train / %lld val samples\n", r["sequences"].get<int>(),
-              static_cast<long long>(r["ticks"].get<int64_t>()), static_cast<long long>(r["samples"]["train"].get<int64_t>()),
-              static_cast<long long>(r["samples"]["val"].get<int64_t>()));
+  const auto count = [](const nlohmann::json& j, const char* key) { return static_cast<long long>(j[key].get<int64_t>()); };
+  const auto& seqs = r["sequences_by_split"];
+  std::printf("%d sequences (%lld train / %lld val / %lld test), %lld ticks: %lld train / %lld val / %lld test samples\n",
+              r["sequences"].get<int>(), count(seqs, "train"), count(seqs, "val"), count(seqs, "test"),
+              count(r, "ticks"), count(r["samples"], "train"), count(r["samples"], "val"), count(r["samples"], "test"));
   for (const auto& [group, n] : r["by_task_group"].items())
-    std::printf("  task group %-10s train %6lld  val %6lld\n", group.c_str(), static_cast<long long>(n["train"].get<int64_t>()),
-                static_cast<long long>(n["val"].get<int64_t>()));
+    std::printf("  task group %-10s train %6lld  val %6lld  test %6lld\n", group.c_str(), count(n, "train"),
+                count(n, "val"), count(n, "test"));
   std::printf("  discarded:");
   for (const auto& [reason, n] : r["discarded"].items())
     std::printf(" %s %lld", reason.c_str(), static_cast<long long>(n.get<int64_t>()));
@@ -84,7 +86,7 @@ void setup(CLI::App& root) {
   cmd->add_option("--config", args->config, "TOML config whose [data] section sets the sync parameters");
   cmd->add_option("--task-group", args->task_groups,
                   "JSON {\"<sequence>\": \"loading\"|\"driving\"} for recordings without a sensvla metadata scenario");
-  cmd->add_option("--split", args->split, "JSON {\"train\": [...], \"val\": [...]} instead of the hash split");
+  cmd->add_option("--split", args->split, "JSON {\"train\": [...], \"val\": [...], \"test\": [...]} instead of the hash split");
   cmd->add_option("--stats-out", args->stats_out, "write the training split's normalisation statistics here (JSON)");
   cmd->add_option("--threads", args->threads, "recordings indexed in parallel")->check(CLI::PositiveNumber);
   cmd->add_flag("--no-cache", args->no_cache, "neither read nor write DIR/index/");

@@ -39,6 +39,24 @@ void positive_all(const std::string& key, const std::vector<T>& values) {
           "a non-empty list of positive numbers");
 }
 
+// ---------------------------------------------------------------- retired keys
+
+// Keys that configs and checkpoints of older runs hold, with what replaced
+// them: such a file is refused with this line rather than a bare "unknown key".
+std::string retired_key_note(const std::string& key) {
+  if (key == "train.lora_freeze_epochs")
+    return "key 'train.lora_freeze_epochs': retired; LoRA's freeze is now train.lora_freeze_share, a share of the "
+           "optimizer steps (1 epoch of 30 = 0.0333), so retrain or set that key instead";
+  return "";
+}
+
+void reject_unknown_key(const std::string& key, const std::vector<std::string>& known, const std::string& prefix) {
+  const std::string note = retired_key_note(prefix + key);
+  if (!note.empty()) throw_bad_input(note);
+  const std::string hint = closest_match(key, known);
+  throw_bad_input("key '" + prefix + key + "': unknown key" + (hint.empty() ? "" : " (did you mean '" + prefix + hint + "'?)"));
+}
+
 // ---------------------------------------------------------------- TOML reader
 
 std::string toml_type(const toml::node& node) {
@@ -73,9 +91,7 @@ class TomlReader {
       (void)unused;
       std::string k(key.str());
       if (std::find(known_.begin(), known_.end(), k) != known_.end()) continue;
-      std::string hint = closest_match(k, known_);
-      throw_bad_input("key '" + prefix_ + k + "': unknown key" +
-                      (hint.empty() ? "" : " (did you mean '" + prefix_ + hint + "'?)"));
+      reject_unknown_key(k, known_, prefix_);
     }
   }
 
@@ -170,9 +186,7 @@ class JsonReader {
     for (const auto& [key, unused] : object_.items()) {
       (void)unused;
       if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-      std::string hint = closest_match(key, known_);
-      throw_bad_input("key '" + prefix_ + key + "': unknown key" +
-                      (hint.empty() ? "" : " (did you mean '" + prefix_ + hint + "'?)"));
+      reject_unknown_key(key, known_, prefix_);
     }
   }
 
@@ -240,6 +254,9 @@ void DataConfig::validate() const {
   positive("data.camera_max_age_s", camera_max_age_s);
   positive("data.sensor_tolerance_s", sensor_tolerance_s);
   fraction("data.val_fraction", val_fraction);
+  fraction("data.test_fraction", test_fraction);
+  require(val_fraction + test_fraction < 1, "data.test_fraction", test_fraction,
+          "a value that leaves a training split (data.val_fraction + data.test_fraction < 1)");
 }
 
 void VlmConfig::validate() const {
@@ -339,7 +356,7 @@ void TrainConfig::validate() const {
   require(batch_size > 0, "train.batch_size", batch_size, "a positive integer");
   require(grad_accum > 0, "train.grad_accum", grad_accum, "a positive integer");
   require(epochs > 0, "train.epochs", epochs, "a positive integer");
-  require(lora_freeze_epochs >= 0, "train.lora_freeze_epochs", lora_freeze_epochs, "an integer >= 0");
+  fraction("train.lora_freeze_share", lora_freeze_share, /*allow_one=*/true);
   fraction("train.ema_decay", ema_decay);
   fraction("train.history_step_dropout", history_step_dropout);
   fraction("train.history_full_dropout", history_full_dropout);
@@ -404,6 +421,9 @@ Config config_from_json(const std::string& text, const std::string& source) {
     JsonReader reader(doc, "");
     config.visit(reader);
     reader.reject_unknown();
+    // Saved before the test split existed: that run split into train and val only.
+    if (doc.contains("data") && doc["data"].is_object() && !doc["data"].contains("test_fraction"))
+      config.data.test_fraction = 0;
     config.validate();
   } catch (const json::parse_error& e) {
     throw_bad_input(source + ": invalid JSON at byte " + std::to_string(e.byte));

@@ -28,7 +28,8 @@ struct DataConfig {
   int min_lidar_sweeps = 4;        // per lidar inside the window
   double camera_max_age_s = 0.1;   // latest frame at or before t0, at most this old
   double sensor_tolerance_s = 0.02;  // IMU/odom/joint sample distance from a needed tick
-  double val_fraction = 0.2;       // sequence-level split
+  double val_fraction = 0.2;       // sequence-level split (data/split.h): checkpoint selection
+  double test_fraction = 0.2;      // held out for the report; a checkpoint saved without it had none (0)
   int64_t split_seed = 0;
 
   template <class V> void visit(V& v) {
@@ -36,7 +37,7 @@ struct DataConfig {
     v("history_length", history_length); v("history_stride", history_stride);
     v("lidar_window_s", lidar_window_s); v("min_lidar_sweeps", min_lidar_sweeps);
     v("camera_max_age_s", camera_max_age_s); v("sensor_tolerance_s", sensor_tolerance_s);
-    v("val_fraction", val_fraction); v("split_seed", split_seed);
+    v("val_fraction", val_fraction); v("test_fraction", test_fraction); v("split_seed", split_seed);
   }
   void validate() const;
 };
@@ -160,7 +161,10 @@ struct TrainConfig {
   int batch_size = 16;
   int grad_accum = 2;
   int epochs = 30;
-  int lora_freeze_epochs = 1;
+  // LoRA is frozen for the first round(share * steps) optimizer steps. The
+  // paper freezes it for 1 of 30 epochs; as a share, any schedule (a
+  // 4,000-step demo as much as 30 epochs) freezes the same part of its run.
+  double lora_freeze_share = 1.0 / 30.0;
   double ema_decay = 0.999;
   bool bf16 = true;                // autocast (CUDA; CPU runs fp32)
   double history_step_dropout = 0.1;
@@ -172,7 +176,7 @@ struct TrainConfig {
     v("lr_expert", lr_expert); v("lr_bev_resampler", lr_bev_resampler); v("lr_lora", lr_lora);
     v("weight_decay", weight_decay); v("warmup_fraction", warmup_fraction);
     v("batch_size", batch_size); v("grad_accum", grad_accum); v("epochs", epochs);
-    v("lora_freeze_epochs", lora_freeze_epochs); v("ema_decay", ema_decay); v("bf16", bf16);
+    v("lora_freeze_share", lora_freeze_share); v("ema_decay", ema_decay); v("bf16", bf16);
     v("history_step_dropout", history_step_dropout); v("history_full_dropout", history_full_dropout);
     v("keep_last", keep_last); v("seed", seed);
   }

@@ -55,7 +55,8 @@ Dataset::Dataset(DatasetOptions options) : options_(std::move(options)) {
   std::vector<std::string> names;
   for (const auto& s : sequences_) names.push_back(s.name);
   splits_ = options_.split_file.empty()
-                ? split_sequences(names, options_.config.val_fraction, options_.config.split_seed)
+                ? split_sequences(names, options_.config.val_fraction, options_.config.test_fraction,
+                                  options_.config.split_seed)
                 : load_split_file(options_.split_file, names);
 }
 
@@ -182,22 +183,25 @@ nlohmann::json Dataset::report() const {
   int64_t ticks = 0;
   std::array<int64_t, kDiscardReasons> discarded{};
   nlohmann::json groups = nlohmann::json::object(), problems = nlohmann::json::array();
-  int64_t per_split[2] = {0, 0};
+  nlohmann::json samples = {{"train", 0}, {"val", 0}, {"test", 0}}, sequences = samples;
   for (size_t i = 0; i < sequences_.size(); ++i) {
     const auto& s = sequences_[i];
     ticks += static_cast<int64_t>(s.ticks.size());
     for (int r = 0; r < kDiscardReasons; ++r) discarded[r] += s.discarded[r];
     const char* split = split_name(split_of(static_cast<int>(i)));
     const std::string group = s.task_group.empty() ? "unknown" : s.task_group;
-    if (!groups.contains(group)) groups[group] = {{"train", 0}, {"val", 0}};
-    groups[group][split] = groups[group][split].get<int64_t>() + static_cast<int64_t>(s.kept.size());
-    per_split[split_of(static_cast<int>(i)) == Split::Train ? 0 : 1] += static_cast<int64_t>(s.kept.size());
+    if (!groups.contains(group)) groups[group] = {{"train", 0}, {"val", 0}, {"test", 0}};
+    const auto kept = static_cast<int64_t>(s.kept.size());
+    groups[group][split] = groups[group][split].get<int64_t>() + kept;
+    samples[split] = samples[split].get<int64_t>() + kept;
+    sequences[split] = sequences[split].get<int64_t>() + 1;
     for (const auto& p : s.problems) problems.push_back(p);
     if (!s.calibration_problem.empty()) problems.push_back(s.path + ": calibration incomplete: " + s.calibration_problem);
   }
   j["sequences"] = sequences_.size();
+  j["sequences_by_split"] = sequences;
   j["ticks"] = ticks;
-  j["samples"] = {{"train", per_split[0]}, {"val", per_split[1]}};
+  j["samples"] = samples;
   j["by_task_group"] = groups;
   nlohmann::json d = nlohmann::json::object();
   for (Discard r : discard_order()) d[discard_name(r)] = discarded[static_cast<int>(r)];

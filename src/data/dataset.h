@@ -45,7 +45,7 @@ struct DatasetOptions {
   std::string dir;
   DataConfig config;
   std::string task_group_file;  // JSON {"<sequence>": "loading" | "driving"}: used where metadata has no scenario
-  std::string split_file;       // JSON {"train": [...], "val": [...]}; "" = hash split from config
+  std::string split_file;       // JSON {"train": [...], "val": [...], "test": [...]}; "" = hash split from config
   bool use_cache = true;        // read/write DIR/index/
   int threads = 2;
   bool quiet = false;           // no progress bar
@@ -75,7 +75,8 @@ class Dataset {
   std::shared_ptr<const Recording> recording(int sequence) const;
 
   int cache_hits() const { return cache_hits_; }
-  // {"sequences", "ticks", "samples": {"train", "val"}, "by_task_group": {g: {"train", "val"}},
+  // {"sequences", "sequences_by_split": {"train", "val", "test"}, "ticks", "samples": {"train", "val", "test"},
+  //  "by_task_group": {g: {"train", "val", "test"}},
   //  "discarded": {reason: n}, "problems": [...], "cache": {...}}
   nlohmann::json report() const;
 

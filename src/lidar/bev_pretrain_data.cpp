@@ -60,6 +60,7 @@ BevPretrainData::BevPretrainData(const data::Dataset& dataset, const LidarConfig
 
   const int64_t max_age = data::seconds_ns(max_label_age_s);
   for (size_t i = 0; i < sequences.size(); ++i) {
+    if (dataset.split_of(static_cast<int>(i)) == data::Split::Test) continue;  // held out for the policy's report
     const int slot = split_slot(dataset.split_of(static_cast<int>(i)));
     if (indexes_[i]->stamps.empty()) {
       without_.push_back(sequences[i].name);

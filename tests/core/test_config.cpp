@@ -109,6 +109,20 @@ TEST(Config, JsonRoundTripIsStrict) {
   }
 }
 
+// Keys of older runs: a retired key names its replacement; a checkpoint
+// saved before the test split existed had none, so it reads test_fraction 0.
+TEST(Config, RetiredKeysAndCheckpointsOfOlderRuns) {
+  EXPECT_EQ(error_of("[train]\nlora_freeze_epochs = 1\n"),
+            "test.toml: key 'train.lora_freeze_epochs': retired; LoRA's freeze is now train.lora_freeze_share, a "
+            "share of the optimizer steps (1 epoch of 30 = 0.0333), so retrain or set that key instead");
+  EXPECT_NEAR(Config{}.train.lora_freeze_share, 1.0 / 30.0, 1e-15);
+  EXPECT_DOUBLE_EQ(Config{}.data.test_fraction, 0.2);
+  EXPECT_DOUBLE_EQ(config_from_json(R"({"data": {"val_fraction": 0.2}})", "state.json").data.test_fraction, 0.0);
+  EXPECT_DOUBLE_EQ(config_from_json(config_to_json(Config{}), "state.json").data.test_fraction, 0.2);
+  EXPECT_NE(error_of("[data]\nval_fraction = 0.5\ntest_fraction = 0.5\n").find("leaves a training split"),
+            std::string::npos);
+}
+
 TEST(Config, DifferenceNamesTheFirstKeyAndBothSides) {
   Config a;
   a.train.lr_expert = 0.001;

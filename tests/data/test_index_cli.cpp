@@ -66,7 +66,7 @@ TEST_F(IndexCli, BadInputIsOneLineExitTwo) {
   testing::write_bytes(dir_.file("split.json"), R"({"train": ["seq_0"], "val": []})");
   const auto s = testing::run(testing::sensvla_binary() + " index --data " + dir_.path() + " --split " + dir_.file("split.json"));
   EXPECT_EQ(s.exit_code, 2);
-  EXPECT_NE(s.err.find("'seq_1' is in neither"), std::string::npos) << s.err;
+  EXPECT_NE(s.err.find("'seq_1' is in none of"), std::string::npos) << s.err;
   testing::write_bytes(dir_.file("broken.mcap"), "not an mcap file at all");
   // A file that is not MCAP at all is a report line, not the end of the dataset.
   const auto b = testing::run(testing::sensvla_binary() + " index --data " + dir_.path() + " --no-cache --json");

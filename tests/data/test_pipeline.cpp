@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 
 #include "core/norm_stats.h"
@@ -25,16 +26,37 @@ using testing::Fixture;
 TEST(Split, DeterministicDisjointAndProportional) {
   std::vector<std::string> names;
   for (int i = 0; i < 10; ++i) names.push_back("seq_" + std::to_string(i));
-  const auto a = split_sequences(names, 0.2, 7);
-  const auto b = split_sequences({names.rbegin(), names.rend()}, 0.2, 7);  // order of listing does not matter
+  const auto a = split_sequences(names, 0.2, 0.3, 7);
+  const auto b = split_sequences({names.rbegin(), names.rend()}, 0.2, 0.3, 7);  // order of listing does not matter
   EXPECT_EQ(a, b);
-  int val = 0;
-  for (const auto& [n, s] : a) val += s == Split::Val;
-  EXPECT_EQ(val, 2);
+  std::map<Split, int> count;
+  for (const auto& [n, s] : a) ++count[s];
+  EXPECT_EQ(count[Split::Val], 2);
+  EXPECT_EQ(count[Split::Test], 3);
+  EXPECT_EQ(count[Split::Train], 5);
   EXPECT_EQ(a.size(), 10u);  // every sequence in exactly one split
   bool differs = false;
-  for (int seed = 8; seed < 20 && !differs; ++seed) differs = split_sequences(names, 0.2, seed) != a;
+  for (int seed = 8; seed < 20 && !differs; ++seed) differs = split_sequences(names, 0.2, 0.3, seed) != a;
   EXPECT_TRUE(differs) << "the seed must matter";
+  EXPECT_NE(testing::error_of([&] { split_sequences(names, 0.6, 0.5, 7); }).find("sum to at most 1"), std::string::npos);
+}
+
+// Stable: a sequence's split depends on its own name and the seed, so adding
+// recordings moves only as many as the proportions require, and the test
+// split of a dataset keeps its members when it grows by a few.
+TEST(Split, TestSplitIsStableWhenTheDatasetGrows) {
+  std::vector<std::string> names;
+  for (int i = 0; i < 40; ++i) names.push_back("seq_" + std::to_string(i));
+  const auto before = split_sequences(names, 0.2, 0.2, 3);
+  names.push_back("seq_new");
+  const auto after = split_sequences(names, 0.2, 0.2, 3);
+  int moved = 0;
+  for (const auto& [n, s] : before) moved += after.at(n) != s;
+  EXPECT_LE(moved, 2) << "one more recording re-ranks at most the boundaries";
+  // Repeated calls: identical.
+  EXPECT_EQ(split_sequences(names, 0.2, 0.2, 3), after);
+  // No test fraction: the old two-way split, nothing in test.
+  for (const auto& [n, s] : split_sequences(names, 0.2, 0.0, 3)) EXPECT_NE(s, Split::Test) << n;
 }
 
 TEST(Split, HoldOutTheLastOfEveryGroupAndReadItBack) {
@@ -48,6 +70,12 @@ TEST(Split, HoldOutTheLastOfEveryGroupAndReadItBack) {
   EXPECT_EQ(s.val, (std::vector<std::string>{"seq_00002_loading", "seq_00001_driving", "seq_00000_other"}));
   EXPECT_EQ(hold_out_last_per_group(sequences, 0).val.size(), 0u);
   EXPECT_EQ(hold_out_last_per_group(sequences, 5).train.size(), 0u);
+  EXPECT_TRUE(s.test.empty());
+  // With a test tail: the last of each group is test, the one before validation.
+  const SplitLists t = hold_out_last_per_group(sequences, 1, 1);
+  EXPECT_EQ(t.train, (std::vector<std::string>{"seq_00000_loading"}));
+  EXPECT_EQ(t.val, (std::vector<std::string>{"seq_00001_loading", "seq_00000_driving"}));
+  EXPECT_EQ(t.test, (std::vector<std::string>{"seq_00002_loading", "seq_00001_driving", "seq_00000_other"}));
 
   testing::TempDir dir;
   write_split_file(dir.file("split.json"), s);
@@ -56,6 +84,10 @@ TEST(Split, HoldOutTheLastOfEveryGroupAndReadItBack) {
   const auto back = load_split_file(dir.file("split.json"), names);
   for (const auto& n : s.train) EXPECT_EQ(back.at(n), Split::Train) << n;
   for (const auto& n : s.val) EXPECT_EQ(back.at(n), Split::Val) << n;
+  write_split_file(dir.file("split3.json"), t);
+  const auto back3 = load_split_file(dir.file("split3.json"), names);
+  for (const auto& n : t.test) EXPECT_EQ(back3.at(n), Split::Test) << n;
+  for (const auto& n : t.val) EXPECT_EQ(back3.at(n), Split::Val) << n;
 }
 
 TEST(Split, FileMustListEverySequenceOnce) {
@@ -67,7 +99,13 @@ TEST(Split, FileMustListEverySequenceOnce) {
   EXPECT_NE(testing::error_of([&] { load_split_file(dir.file("t.json"), {"a", "b"}); }).find("listed twice"),
             std::string::npos);
   testing::write_bytes(dir.file("u.json"), R"({"train": ["a"], "val": []})");
-  EXPECT_NE(testing::error_of([&] { load_split_file(dir.file("u.json"), {"a", "b"}); }).find("'b' is in neither"),
+  EXPECT_NE(testing::error_of([&] { load_split_file(dir.file("u.json"), {"a", "b"}); }).find("'b' is in none of"),
+            std::string::npos);
+  // A file of a train/val run (no "test") still reads: its test split is empty.
+  testing::write_bytes(dir.file("v.json"), R"({"train": ["a"], "val": [], "test": ["b"]})");
+  EXPECT_EQ(load_split_file(dir.file("v.json"), {"a", "b"}).at("b"), Split::Test);
+  testing::write_bytes(dir.file("w.json"), R"({"train": ["a"], "val": ["b"], "tset": []})");
+  EXPECT_NE(testing::error_of([&] { load_split_file(dir.file("w.json"), {"a", "b"}); }).find("key 'tset': unknown key"),
             std::string::npos);
 }
 
@@ -147,15 +185,25 @@ TEST_F(DatasetTest, CountsSplitAndTaskGroups) {
   EXPECT_EQ(j["ticks"], 5 * 110);
   int64_t discarded = 0;
   for (const auto& [k, v] : j["discarded"].items()) discarded += v.get<int64_t>();
-  const int64_t kept = j["samples"]["train"].get<int64_t>() + j["samples"]["val"].get<int64_t>();
+  const int64_t kept =
+      j["samples"]["train"].get<int64_t>() + j["samples"]["val"].get<int64_t>() + j["samples"]["test"].get<int64_t>();
   EXPECT_EQ(kept + discarded, 550);
   EXPECT_EQ(kept, 50);
-  EXPECT_EQ(j["samples"]["val"], 10);  // one of five sequences
-  EXPECT_EQ(j["by_task_group"]["loading"]["train"].get<int>() + j["by_task_group"]["loading"]["val"].get<int>(), 30);
+  EXPECT_EQ(j["samples"]["val"], 10);   // one of five sequences
+  EXPECT_EQ(j["samples"]["test"], 10);  // another one
+  EXPECT_EQ(j["sequences_by_split"]["train"], 3);
+  EXPECT_EQ(j["sequences_by_split"]["val"], 1);
+  EXPECT_EQ(j["sequences_by_split"]["test"], 1);
+  const auto& loading = j["by_task_group"]["loading"];
+  EXPECT_EQ(loading["train"].get<int>() + loading["val"].get<int>() + loading["test"].get<int>(), 30);
   std::set<std::string> train, val;
   for (const auto& r : d.samples(Split::Train)) train.insert(d.sequences()[r.sequence].name);
   for (const auto& r : d.samples(Split::Val)) val.insert(d.sequences()[r.sequence].name);
   for (const auto& n : val) EXPECT_FALSE(train.count(n)) << n << " is in both splits";
+  std::set<std::string> test;
+  for (const auto& r : d.samples(Split::Test)) test.insert(d.sequences()[r.sequence].name);
+  EXPECT_EQ(test.size(), 1u);
+  for (const auto& n : test) EXPECT_FALSE(train.count(n) || val.count(n)) << n << " is in two splits";
 }
 
 TEST_F(DatasetTest, StatisticsComeFromTheTrainingSplitOnly) {
