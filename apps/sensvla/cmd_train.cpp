@@ -22,7 +22,7 @@ struct TrainArgs {
   std::string config, data, out, model = "sensvla", vlm, bev, split, device = "auto", cache_dir;
   std::vector<std::string> overrides;
   bool resume = false, json = false, quiet = false, no_cache = false;
-  int64_t max_steps = 0, val_every = 0, val_batches = 0, dump_gradients = 0;
+  int64_t max_steps = 0, val_every = 0, save_every = 0, val_batches = 0, dump_gradients = 0;
   int threads = 0, workers = 2, image_width = 0, image_height = 0;
   std::optional<int64_t> seed;
 };
@@ -41,6 +41,8 @@ void run_train(const TrainArgs& a) {
   o.resume = a.resume;
   o.max_steps = a.max_steps;
   o.val_every = a.val_every;
+  if (a.save_every < 0) throw_bad_input("--save-every: " + std::to_string(a.save_every) + ", expected 0 (off) or a step count");
+  o.save_every = a.save_every;
   o.val_batches = a.val_batches;
   o.threads = a.threads;
   o.workers = a.workers;
@@ -60,6 +62,11 @@ void run_train(const TrainArgs& a) {
               static_cast<long long>(summary["steps"].get<int64_t>()), summary["final_loss"].get<double>(),
               summary["best_val_agg_z"].is_null() ? "n/a" : std::to_string(summary["best_val_agg_z"].get<double>()).c_str(),
               summary["samples_per_s"].get<double>(), summary["seconds"].get<double>());
+  const auto& lora = summary["lora"];
+  std::printf("LoRA frozen for steps 1-%lld, trained in %lld of %lld steps\n",
+              static_cast<long long>(lora["frozen_steps"].get<int64_t>()),
+              static_cast<long long>(lora["trained_steps"].get<int64_t>()),
+              static_cast<long long>(lora["total_steps"].get<int64_t>()));
   if (const auto& c = summary["encoder_cache"]; !c.is_null()) {
     std::printf("encoder cache %s: %lld hits, %lld misses, %.1f MB on disk\n", c["dir"].get<std::string>().c_str(),
                 static_cast<long long>(c["hits"].get<int64_t>()), static_cast<long long>(c["misses"].get<int64_t>()),
@@ -73,7 +80,7 @@ void setup(CLI::App& root) {
   cmd->add_option("--config", a->config, "config TOML (configs/tiny.toml, configs/sensvla-2b.toml)")->required();
   cmd->add_option("--set", a->overrides, "override a config key, e.g. --set train.epochs=2 (repeatable)");
   cmd->add_option("--data", a->data, "dataset directory of .mcap recordings")->required();
-  cmd->add_option("--split", a->split, "split file {\"train\": [...], \"val\": [...]} (default: hash split)");
+  cmd->add_option("--split", a->split, "split file {\"train\", \"val\", \"test\": [names]} (default: hash split); validates on val");
   cmd->add_option("--out", a->out, "run directory (checkpoints, metrics.jsonl, loss.png)")->required();
   cmd->add_option("--model", a->model, "sensvla or baseline")->check(CLI::IsMember({"sensvla", "baseline"}));
   cmd->add_option("--vlm", a->vlm, "Qwen3-VL checkpoint directory (default: vlm.checkpoint of the config)");
@@ -81,6 +88,7 @@ void setup(CLI::App& root) {
   cmd->add_flag("--resume", a->resume, "continue the run in --out from its last/ checkpoint");
   cmd->add_option("--max-steps", a->max_steps, "stop after N optimizer steps (default: the config's epochs)");
   cmd->add_option("--val-every", a->val_every, "also validate every N steps (default: once per epoch)");
+  cmd->add_option("--save-every", a->save_every, "also write last/ every N steps without validating (resumable)");
   cmd->add_option("--val-batches", a->val_batches, "validation batches (default: the whole split)");
   cmd->add_option("--threads", a->threads, "torch intra-op threads");
   cmd->add_option("--workers", a->workers, "data loader threads (default 2)");

@@ -20,4 +20,9 @@ struct LrSchedule {
   double factor(int64_t step) const;
 };
 
+// Optimizer steps at the start of a run of `total_steps` during which LoRA
+// stays frozen: round(share * total_steps), so the paper's 1 epoch of 30
+// (share 1/30) freezes 133 of 4,000 steps as it froze 1 of 30 epochs.
+int64_t lora_frozen_steps(double share, int64_t total_steps);
+
 }  // namespace sensvla::train

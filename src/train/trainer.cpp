@@ -114,6 +114,7 @@ class Trainer {
   void save_checkpoint(const Validation* validation);
   void write_loss_png() const;
   void set_lora_frozen(bool frozen);
+  nlohmann::json lora_json() const;
   std::unique_ptr<data::Loader> make_loader(data::Split split, data::LoaderPosition position, int64_t stride = 1) const;
   int64_t val_stride() const;
   // The batch as the model's input, with cached encoder outputs filled in.
@@ -138,6 +139,7 @@ class Trainer {
   std::vector<torch::Tensor> trainable_;
   LrSchedule schedule_;
   int64_t steps_per_epoch_ = 1, total_steps_ = 1, step_ = 0;
+  int64_t lora_frozen_steps_ = 0;  // optimizer steps 1..N train without LoRA (lora_frozen_steps())
   double best_val_ = std::numeric_limits<double>::infinity();
   std::vector<double> loss_steps_, losses_, val_steps_, val_losses_;
 };
@@ -177,6 +179,8 @@ std::unique_ptr<data::Loader> Trainer::make_loader(data::Split split, data::Load
 }
 
 void Trainer::setup() {
+  if (options_.save_every < 0)
+    throw_bad_input("--save-every: " + std::to_string(options_.save_every) + ", expected 0 (off) or a step count");
   kind_ = policy::parse_model_kind(options_.model);
   if (options_.threads > 0) torch::set_num_threads(options_.threads);
   device_ = parse_device(options_.device, "--device", /*allow_auto=*/true);
@@ -237,6 +241,17 @@ void Trainer::setup() {
   total_steps_ = steps_per_epoch_ * config_.train.epochs;
   if (options_.max_steps > 0) total_steps_ = std::min(total_steps_, options_.max_steps);
   schedule_ = {total_steps_, config_.train.warmup_fraction};
+  lora_frozen_steps_ = lora_frozen_steps(config_.train.lora_freeze_share, total_steps_);
+}
+
+nlohmann::json Trainer::lora_json() const {
+  const auto& groups = optimizer_->groups();
+  const bool has_lora = std::any_of(groups.begin(), groups.end(), [](const ParamGroup& g) { return g.name == "lora"; });
+  const int64_t trained = has_lora ? total_steps_ - lora_frozen_steps_ : 0;
+  return {{"frozen_steps", has_lora ? lora_frozen_steps_ : total_steps_},
+          {"trained_steps", trained},
+          {"first_trained_step", trained > 0 ? nlohmann::json(lora_frozen_steps_ + 1) : nlohmann::json()},
+          {"total_steps", total_steps_}};
 }
 
 policy::ModelInput Trainer::prepare(const data::Batch& batch) {
@@ -353,7 +368,8 @@ void Trainer::save_checkpoint(const Validation* validation) {
                             {"optimizer", optimizer_->state_json()},
                             {"ema_updates", ema_->updates()},
                             {"best_val_agg_z", std::isfinite(best_val_) ? nlohmann::json(best_val_) : nlohmann::json()},
-                            {"schedule", {{"total_steps", schedule_.total_steps}, {"warmup_fraction", schedule_.warmup_fraction}}}};
+                            {"schedule", {{"total_steps", schedule_.total_steps}, {"warmup_fraction", schedule_.warmup_fraction}}},
+                            {"lora", lora_json()}};
   const std::string name = "step-" + std::to_string(step_);
   write_checkpoint_dir(options_.run_dir, name, [&](const std::string& staging) {
     policy::SaveOptions so;
@@ -401,6 +417,7 @@ void Trainer::resume() {
   // The run's length is part of the run: the schedule continues as saved.
   total_steps_ = t.at("total_steps").get<int64_t>();
   schedule_ = {total_steps_, t.at("schedule").at("warmup_fraction").get<double>()};
+  lora_frozen_steps_ = lora_frozen_steps(config_.train.lora_freeze_share, total_steps_);
   if (!t.at("best_val_agg_z").is_null()) best_val_ = t.at("best_val_agg_z").get<double>();
   loader_ = make_loader(data::Split::Train,
                         {t.at("loader").at("epoch").get<int64_t>(), t.at("loader").at("batch").get<int64_t>()});
@@ -455,7 +472,7 @@ nlohmann::json Trainer::run() {
     if (step_ % steps_per_epoch_ == 0 && (loader_->position().epoch != epoch || loader_->position().batch != 0)) {
       loader_ = make_loader(data::Split::Train, {epoch, 0});
     }
-    set_lora_frozen(epoch < config_.train.lora_freeze_epochs);
+    set_lora_frozen(step_ < lora_frozen_steps_);
     Stopwatch step_clock;
     int64_t samples = 0;
     last_loss = train_step(&samples);
@@ -477,8 +494,8 @@ nlohmann::json Trainer::run() {
     nlohmann::json lr = nlohmann::json::object();
     for (const auto& g : optimizer_->groups()) lr[g.name] = optimizer_->current_lr(g.name, factor);
     if (metrics_)
-      metrics_->append({{"step", step_}, {"epoch", epoch}, {"loss", last_loss}, {"lr", lr},
-                        {"grad_norm", grad_norm}, {"samples_per_s", rate}});
+      metrics_->append({{"step", step_}, {"epoch", epoch}, {"loss", last_loss}, {"lr", lr}, {"grad_norm", grad_norm},
+                        {"lora", lr.contains("lora") && !optimizer_->frozen("lora")}, {"samples_per_s", rate}});
     loss_steps_.push_back(double(step_));
     losses_.push_back(last_loss);
     char postfix[96];
@@ -500,6 +517,8 @@ nlohmann::json Trainer::run() {
       val_losses_.push_back(v.flow_loss);
       save_checkpoint(&v);
       if (rank0()) write_loss_png();
+    } else if (options_.save_every > 0 && step_ % options_.save_every == 0) {
+      save_checkpoint(nullptr);  // resumable, not a candidate for best/
     }
     if (dp_) dp_->barrier();
   }
@@ -513,6 +532,7 @@ nlohmann::json Trainer::run() {
           {"samples_per_s", double(total_samples) / std::max(clock.seconds(), 1e-9)},
           {"device", device_.str()},
           {"autocast", autocast_ ? "bf16" : "off"},
+          {"lora", lora_json()},
           {"encoder_cache", cache_ ? nlohmann::json{{"dir", options_.cache_dir.empty() ? options_.run_dir + "/cache"
                                                                                       : options_.cache_dir},
                                                     {"hits", cache_->hits()},

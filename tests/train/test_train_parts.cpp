@@ -38,6 +38,18 @@ TEST(LrSchedule, WarmupEndMidCosineAndEnd) {
   EXPECT_DOUBLE_EQ((LrSchedule{10, 0.0}).factor(0), 1.0);  // no warm-up
 }
 
+// The paper's 1 epoch of 30 as a share: the same part of any schedule.
+TEST(LrSchedule, LoraFreezeIsAShareOfTheSteps) {
+  const double paper = 1.0 / 30.0;
+  EXPECT_EQ(lora_frozen_steps(paper, 30 * 1000), 1000);  // 30 epochs of 1,000 steps: the first epoch
+  EXPECT_EQ(lora_frozen_steps(paper, 4000), 133);         // the full demo: LoRA trains 3,867 of 4,000 steps
+  EXPECT_EQ(lora_frozen_steps(paper, 1350), 45);          // the quick demo's 3 epochs
+  EXPECT_EQ(lora_frozen_steps(paper, 10), 0);             // too short to freeze a whole step
+  EXPECT_EQ(lora_frozen_steps(0.0, 4000), 0);
+  EXPECT_EQ(lora_frozen_steps(1.0, 4000), 4000);          // never trains
+  EXPECT_EQ(lora_frozen_steps(0.5, 7), 4);                // rounds half away from zero
+}
+
 struct Params {
   torch::Tensor a = torch::randn({4, 3}).requires_grad_();
   torch::Tensor b = torch::randn({5}).requires_grad_();

@@ -1,7 +1,9 @@
 // The training loop end to end on hand-built recordings with a tiny random
-// Qwen3-VL: LoRA frozen through epoch 1 and trained after, checkpoints that
-// Policy::load reads, metrics and the loss curve, exact resume, and a
-// resume with another config failing with the key that differs.
+// Qwen3-VL: LoRA frozen for its share of the schedule and trained after,
+// checkpoints that Policy::load reads, metrics and the loss curve, exact
+// resume, --save-every checkpoints without validation that a resume
+// continues from, and a resume with another config failing with the key
+// that differs.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -41,7 +43,7 @@ class TrainerTest : public ::testing::Test {
     o.config.train.batch_size = 4;
     o.config.train.grad_accum = 1;
     o.config.train.epochs = 2;
-    o.config.train.lora_freeze_epochs = 1;
+    o.config.train.lora_freeze_share = 0.5;  // of 2 epochs: the first
     o.config.train.keep_last = 10;
     o.config.train.lr_lora = 1e-2;  // large enough that one epoch visibly moves LoRA
     o.data_dir = data_;
@@ -67,7 +69,7 @@ class TrainerTest : public ::testing::Test {
 sensvla::testing::TempDir* TrainerTest::root_ = nullptr;
 std::string TrainerTest::data_, TrainerTest::vlm_;
 
-TEST_F(TrainerTest, LoraFrozenThroughEpochOneCheckpointsLoadAndMetricsAreWritten) {
+TEST_F(TrainerTest, LoraFrozenForItsShareCheckpointsLoadAndMetricsAreWritten) {
   auto o = options("run");
   auto summary = train(o);
   // 30 training samples / batch 4 = 7 steps per epoch, 2 epochs.
@@ -92,11 +94,14 @@ TEST_F(TrainerTest, LoraFrozenThroughEpochOneCheckpointsLoadAndMetricsAreWritten
       ++train_lines;
       EXPECT_TRUE(std::isfinite(j["loss"].get<double>()));
       EXPECT_EQ(j["lr"]["lora"].get<double>() == 0.0, j["step"].get<int>() <= 7) << line;
+      EXPECT_EQ(j["lora"].get<bool>(), j["step"].get<int>() > 7) << line;
     }
     if (j.contains("val_agg_z")) ++val_lines;
   }
   EXPECT_EQ(train_lines, 14);
   EXPECT_EQ(val_lines, 2);
+  EXPECT_EQ(summary["lora"], (nlohmann::json{{"frozen_steps", 7}, {"trained_steps", 7}, {"first_trained_step", 8},
+                                             {"total_steps", 14}}));
   // The checkpoint is a policy: Policy::load reads it directly.
   auto policy = policy::Policy::load(o.run_dir + "/last");
   policy::Observation obs;
@@ -141,6 +146,50 @@ TEST_F(TrainerTest, ResumeContinuesExactly) {
     return out;
   };
   EXPECT_EQ(losses(full.run_dir + "/metrics.jsonl"), losses(part.run_dir + "/metrics.jsonl"));
+}
+
+// The freeze follows the schedule, not the epoch: a share of 0.3 of a
+// 5-step run freezes round(1.5) = 2 steps. --save-every 2 writes step-2 and
+// last/ without a validation line; a run killed after step 3 resumes from
+// step 2 and ends where an uninterrupted run ends.
+TEST_F(TrainerTest, SaveEveryWritesLastWithoutValidatingAndResumeContinues) {
+  auto o = options("save-every");
+  o.config.train.lora_freeze_share = 0.3;
+  o.max_steps = 5;
+  o.save_every = 2;
+  o.stop_after = 3;
+  train(o);
+  ASSERT_TRUE(fs::exists(o.run_dir + "/last/state.json"));
+  EXPECT_TRUE(fs::exists(o.run_dir + "/step-2/state.json"));
+  EXPECT_FALSE(fs::exists(o.run_dir + "/best"));  // nothing validated yet
+  auto state = nlohmann::json::parse(sensvla::testing::read_bytes(o.run_dir + "/last/state.json"));
+  EXPECT_EQ(state["trainer"]["step"], 2);
+  EXPECT_EQ(state["trainer"]["lora"]["frozen_steps"], 2);
+  auto resumed = options("save-every");
+  resumed.config.train.lora_freeze_share = 0.3;
+  resumed.save_every = 2;
+  resumed.resume = true;
+  const auto summary = train(resumed);
+  EXPECT_EQ(summary["steps"], 5);
+  EXPECT_EQ(summary["lora"]["first_trained_step"], 3);
+  EXPECT_TRUE(fs::exists(o.run_dir + "/step-4/state.json"));
+  EXPECT_TRUE(fs::exists(o.run_dir + "/best/state.json"));  // the last step validates
+  std::ifstream in(o.run_dir + "/metrics.jsonl");
+  std::vector<int> steps, val_steps;
+  for (std::string line; std::getline(in, line);) {
+    auto j = nlohmann::json::parse(line);
+    if (j.contains("loss")) {
+      steps.push_back(j["step"].get<int>());
+      EXPECT_EQ(j["lora"].get<bool>(), j["step"].get<int>() > 2) << line;
+    }
+    if (j.contains("val_agg_z")) val_steps.push_back(j["step"].get<int>());
+  }
+  EXPECT_EQ(steps, (std::vector<int>{1, 2, 3, 4, 5}));  // step 3 of the killed run replaced, not repeated
+  EXPECT_EQ(val_steps, (std::vector<int>{5}));
+  // A negative count is refused by the CLI; the library rejects it too.
+  auto bad = options("save-every-bad");
+  bad.save_every = -1;
+  EXPECT_NE(error_of([&] { train(bad); }).find("--save-every"), std::string::npos);
 }
 
 TEST_F(TrainerTest, ResumeWithAnotherConfigNamesTheKey) {
