@@ -44,7 +44,7 @@ void setup(CLI::App& root) {
                 format_duration(doc["seconds"].get<double>()).c_str(), doc["report"].get<std::string>().c_str());
     for (const auto& f : doc["findings"]) {
       std::printf("  %s: %s (%s)\n", f["claim"].get<std::string>().c_str(),
-                  f["holds"].get<bool>() ? "holds" : "does not hold", f["numbers"].get<std::string>().c_str());
+                  f["verdict"].get<std::string>().c_str(), f["numbers"].get<std::string>().c_str());
     }
   });
 }

@@ -97,7 +97,7 @@ struct Run {
 
   data::LoaderOptions loader_options() const {
     data::LoaderOptions lo;
-    lo.split = data::Split::Val;
+    lo.split = options.split;
     lo.batch_size = options.batch_size > 0 ? options.batch_size : static_cast<int>(state.config.train.batch_size);
     lo.workers = options.workers;
     lo.shuffle = false;
@@ -226,20 +226,28 @@ void write_eval_files(const nlohmann::json& metrics, const std::string& dir) {
   std::ostringstream md;
   md << "# Evaluation: " << name << "\n\n"
      << "- checkpoint: `" << metrics.value("checkpoint", std::string()) << "`\n"
-     << "- data: `" << metrics.value("data", std::string()) << "` (validation split, "
+     << "- data: `" << metrics.value("data", std::string()) << "` (" << metrics.value("scored_split", std::string("test"))
+     << " split: " << metrics.value("scored_sequences", nlohmann::json::array()).size() << " sequences, "
      << metrics.value("samples", int64_t{0}) << " samples)\n"
      << "- noise seed " << metrics.value("seed", int64_t{0}) << ", " << metrics.value("draws", 1)
-     << " draw(s) per sample; img-blur sigma " << metrics.value("blur_sigma", 0.0) << " px\n\n"
+     << " draw(s) per sample; the tables score draw 0, the chunk the controller executes; img-blur sigma "
+     << metrics.value("blur_sigma", 0.0) << " px\n\n"
      << "## Table I — physical RMSE by task group (full)\n\n"
      << table1_markdown({m}) << "\n"
      << "## Table II — robustness ablations (Agg = mean z-space RMSE, Δ× = Agg / Agg(full))\n\n"
      << table2_markdown({m}) << "\n"
      << "## RMSE per horizon step (full, aggregate)\n\n"
      << per_step_markdown(m) << "\n";
+  if (metrics.contains("draw_mean")) {
+    const auto mean = only_ablations(metrics, "draw_mean");
+    ModelMetrics b{name + " mean of " + std::to_string(metrics.value("draws", 1)), m.source, &mean};
+    md << "## Mean of " << metrics.value("draws", 1) << " draws (one chunk per sample: the element-wise mean)\n\n"
+       << table1_markdown({m, b}) << "\n" << table2_markdown({m, b}) << "\n";
+  }
   if (metrics.contains("best_of_k")) {
     const auto best = only_ablations(metrics, "best_of_k");
     ModelMetrics b{name + " best-of-" + std::to_string(metrics.value("draws", 1)), m.source, &best};
-    md << "## Best of " << metrics.value("draws", 1) << " draws\n\n" << table1_markdown({b}) << "\n" << table2_markdown({b}) << "\n";
+    md << "## Best of " << metrics.value("draws", 1) << " draws (an oracle: picked against the truth)\n\n" << table1_markdown({b}) << "\n" << table2_markdown({b}) << "\n";
   }
   write_file_atomic(dir + "/report.md", md.str());
   write_file_atomic(dir + "/table1.csv", table1_csv(m));
@@ -252,7 +260,7 @@ nlohmann::json evaluate(const EvalOptions& options) {
   Stopwatch watch;
   if (options.out_dir.empty()) throw_bad_input("--out: an output directory is required");
   if (options.stride < 1) throw_bad_input("--stride: " + std::to_string(options.stride) + ", expected at least 1");
-  if (options.draws < 1) throw_bad_input("--samples: " + std::to_string(options.draws) + ", expected at least 1 draw per sample");
+  if (options.draws < 1) throw_bad_input("--draws: " + std::to_string(options.draws) + ", expected at least 1 draw per sample");
   if (!(options.blur_sigma > 0)) throw_bad_input("--blur-sigma: expected a positive number of pixels");
   if (options.ablations.empty()) throw_bad_input("--ablations: expected at least one of full,img-blur,no-state-hist,no-bev,no-cam");
   for (const auto& a : options.ablations) {
@@ -273,11 +281,16 @@ nlohmann::json evaluate(const EvalOptions& options) {
   dopt.split_file = options.split_file;
   dopt.quiet = options.quiet;
   data::Dataset dataset(dopt);
-  const int64_t val_samples = static_cast<int64_t>(dataset.samples(data::Split::Val).size());
-  if (val_samples == 0) {
-    throw_bad_input(options.data_dir + ": no usable validation samples (" +
-                    std::to_string(dataset.samples(data::Split::Train).size()) +
-                    " training samples; see `sensvla index` for the discard report)");
+  const std::string scored = data::split_name(options.split);
+  const nlohmann::json index = dataset.report();
+  const int64_t split_samples = static_cast<int64_t>(dataset.samples(options.split).size());
+  if (split_samples == 0) {
+    const bool none = index["sequences_by_split"][scored].get<int64_t>() == 0;
+    throw_bad_input(options.data_dir + ": no usable " + scored + " samples (" +
+                    (none ? "the split has no " + scored + " sequences: a split file without \"" + scored +
+                                "\", data.test_fraction 0 or too few recordings; pass --on val to score validation"
+                          : "see `sensvla index` for the discard report") +
+                    ")");
   }
   std::string stats_note = "equal to the data's training split";
   if (!dataset.samples(data::Split::Train).empty()) {
@@ -306,7 +319,7 @@ nlohmann::json evaluate(const EvalOptions& options) {
 
   Run run{options, state, model, *tokenizer, dataset, stats};
   run.seed = static_cast<uint64_t>(options.seed >= 0 ? options.seed : config.flow.noise_seed);
-  const int64_t strided = (val_samples + options.stride - 1) / options.stride;
+  const int64_t strided = (split_samples + options.stride - 1) / options.stride;
   run.samples = options.max_samples > 0 ? std::min(options.max_samples, strided) : strided;
   run.image_width = static_cast<int>(json_int(trainer, "image_width"));
   run.image_height = static_cast<int>(json_int(trainer, "image_height"));
@@ -338,11 +351,18 @@ nlohmann::json evaluate(const EvalOptions& options) {
   doc["data"] = abs_path(options.data_dir);
   doc["split"] = options.split_file.empty() ? "hash split (data.split_seed " + std::to_string(config.data.split_seed) + ")"
                                       : abs_path(options.split_file);
+  doc["scored_split"] = scored;
+  doc["sequences"] = index["sequences_by_split"];
+  nlohmann::json scored_sequences = nlohmann::json::array();
+  for (size_t i = 0; i < dataset.sequences().size(); ++i)
+    if (dataset.split_of(static_cast<int>(i)) == options.split) scored_sequences.push_back(dataset.sequences()[i].name);
+  doc["scored_sequences"] = scored_sequences;
   doc["config"] = config.name;
   doc["seed"] = run.seed;
   doc["draws"] = options.draws;
   doc["samples"] = run.samples;
-  doc["val_samples"] = val_samples;
+  doc["split_samples"] = split_samples;
+  doc["action_std"] = state.stats.action.std;
   doc["stride"] = options.stride;
   doc["blur_sigma"] = options.blur_sigma;
   doc["image_size"] = {run.image_width, run.image_height};

@@ -1,6 +1,8 @@
-// `sensvla eval`: runs a trained policy checkpoint over the validation split
-// of a dataset under every robustness ablation of SPEC §7, and writes the
-// metrics (metrics.h), the tables (report.h) and optionally every prediction.
+// `sensvla eval`: runs a trained policy checkpoint over the test split of a
+// dataset (the sequences neither training nor checkpoint selection saw;
+// `split` = Val scores validation instead) under every robustness ablation
+// of SPEC §7, and writes the metrics (metrics.h), the tables (report.h) and
+// optionally every prediction.
 //
 //   OUT/metrics.json      metrics_to_json + {"model", "checkpoint", "data", "seed", ...}
 //   OUT/report.md         Table I (full), Table II (every ablation), per-step RMSE
@@ -13,10 +15,12 @@
 //    training-split statistics must equal the checkpoint's: a checkpoint
 //    evaluated on data it was not trained with is refused unless
 //    `allow_other_data` (then the checkpoint's statistics are used as saved).
-//  - Noise: draw k of the sample at position i of the validation order gets
+//  - Noise: draw k of the sample at position i of the scored split's order gets
 //    its own [A, 6] standard normal draw from a generator seeded with
 //    (seed, i, k), independent of the batch size; every ablation sees the same
-//    draws, so Δ× compares like with like.
+//    draws, so Δ× compares like with like. The headline figures are those of
+//    draw 0, the one chunk the controller executes; with K > 1 the mean of
+//    the K chunks and the best of them are reported beside (metrics.h).
 //  - Ablations are applied where they act: img-blur (Gaussian, blur_sigma
 //    pixels, after the training resize) and no-cam in the data pipeline, plus
 //    the model's masks for no-cam, no-bev and no-state-hist. The baseline has
@@ -35,6 +39,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "data/split.h"
 #include "eval/metrics.h"
 
 namespace sensvla::eval {
@@ -46,13 +51,14 @@ struct EvalOptions {
   std::string checkpoint_dir;
   std::string data_dir;
   std::string split_file;  // "" = the checkpoint's hash split
+  data::Split split = data::Split::Test;  // the split scored
   std::string out_dir;
   std::vector<std::string> ablations = all_ablations();
-  int draws = 1;               // K noise draws per sample (mean and best-of-K when > 1)
+  int draws = 1;               // K noise draws per sample (draw mean and best-of-K beside draw 0 when > 1)
   int64_t seed = -1;           // noise seed; < 0: the checkpoint's flow.noise_seed
   double blur_sigma = 3.0;     // img-blur Gaussian sigma in pixels
-  int64_t stride = 1;          // > 1: every stride-th validation sample (neighbouring ticks are 40 ms apart)
-  int64_t max_samples = 0;     // 0: the whole validation split (after the stride); else its first N samples
+  int64_t stride = 1;          // > 1: every stride-th sample of the split (neighbouring ticks are 40 ms apart)
+  int64_t max_samples = 0;     // 0: the whole split (after the stride); else its first N samples
   int batch_size = 0;          // 0: the checkpoint's train.batch_size
   bool save_predictions = false;
   bool allow_other_data = false;
@@ -68,8 +74,9 @@ struct EvalOptions {
 
 
 // Runs the evaluation and writes OUT. Returns the metrics.json document
-// (with "model", "checkpoint", "data", "seed", "draws", "samples",
-// "ablations", "seconds", "out").
+// (with "model", "checkpoint", "data", "split", "scored_split", "sequences"
+// {"train", "val", "test"}, "scored_sequences", "seed", "draws", "samples",
+// "split_samples", "ablations", "seconds", "out").
 nlohmann::json evaluate(const EvalOptions& options);
 
 // Writes report.md, the CSVs and metrics.json of one model's metrics.json

@@ -86,14 +86,26 @@ double z_mse(const PredictionRecord& r, const ComponentStats& stats) {
   return s;
 }
 
+void add_to_sums(const PredictionRecord& r, SequenceSums& s) {
+  Accumulator a;
+  a.add(r);
+  s.task_group = r.task_group;
+  ++s.records;
+  for (int d = 0; d < kActionDim; ++d) s.se[d] += a.se[d];
+  s.se_disp += a.se_disp;
+  s.fde += a.fde;
+  s.ade += a.ade;
+}
+
 std::map<std::string, AblationMetrics> aggregate(const std::vector<const PredictionRecord*>& records,
                                                  const ComponentStats& stats) {
   std::map<std::string, std::map<std::string, Accumulator>> acc;  // ablation -> group
+  std::map<std::string, AblationMetrics> out;
   for (const PredictionRecord* r : records) {
     acc[r->ablation]["aggregate"].add(*r);
     acc[r->ablation][r->task_group].add(*r);
+    add_to_sums(*r, out[r->ablation].sequences[r->sequence]);
   }
-  std::map<std::string, AblationMetrics> out;
   for (const auto& [ablation, groups] : acc) {
     AblationMetrics& a = out[ablation];
     for (const auto& [group, accumulator] : groups) a.groups[group] = accumulator.finish(stats);
@@ -119,14 +131,17 @@ void check_finite(const PredictionRecord& r) {
 EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const ComponentStats& stats) {
   if (stats.size() != kActionDim) throw_bad_input("action statistics must have 6 components");
   EvalMetrics m;
-  std::vector<const PredictionRecord*> all;
-  std::map<std::pair<std::string, std::string>, const PredictionRecord*> best;  // (ablation, sample) -> draw
-  std::map<std::pair<std::string, std::string>, double> best_score;
+  std::vector<const PredictionRecord*> executed;
+  using Key = std::pair<std::string, std::string>;  // (ablation, sample)
+  std::map<Key, const PredictionRecord*> best;
+  std::map<Key, double> best_score;
+  std::map<Key, std::vector<const PredictionRecord*>> draws_of;
   for (const auto& r : records) {
     check_finite(r);
-    all.push_back(&r);
     m.draws = std::max(m.draws, r.draw + 1);
-    const auto key = std::make_pair(r.ablation, r.sample);
+    if (r.draw == 0) executed.push_back(&r);
+    const Key key{r.ablation, r.sample};
+    draws_of[key].push_back(&r);
     const double score = z_mse(r, stats);
     auto it = best_score.find(key);
     if (it == best_score.end() || score < it->second) {
@@ -134,10 +149,26 @@ EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const 
       best[key] = &r;
     }
   }
-  m.ablations = aggregate(all, stats);
+  for (const auto& [key, list] : draws_of)
+    if (std::none_of(list.begin(), list.end(), [](const PredictionRecord* r) { return r->draw == 0; }))
+      throw_bad_input("sample '" + key.second + "' (" + key.first + "): no draw 0, the executed draw");
+  m.ablations = aggregate(executed, stats);
   if (m.draws > 1) {
-    std::vector<const PredictionRecord*> chosen;
+    std::vector<PredictionRecord> means;  // one record per (ablation, sample): the mean chunk of its draws
+    means.reserve(draws_of.size());
+    for (const auto& [key, list] : draws_of) {
+      PredictionRecord mean = *list.front();
+      mean.draw = 0;
+      for (auto& row : mean.predicted) row.fill(0.0);
+      for (const PredictionRecord* r : list)
+        for (int k = 0; k < kChunk; ++k)
+          for (int d = 0; d < kActionDim; ++d) mean.predicted[k][d] += r->predicted[k][d] / double(list.size());
+      means.push_back(std::move(mean));
+    }
+    std::vector<const PredictionRecord*> mean_refs, chosen;
+    for (const auto& r : means) mean_refs.push_back(&r);
     for (const auto& [key, r] : best) chosen.push_back(r);
+    m.draw_mean = aggregate(mean_refs, stats);
     m.best_of_k = aggregate(chosen, stats);
   }
   return m;
@@ -150,14 +181,26 @@ nlohmann::json group_to_json(const GroupMetrics& g) {
           {"ade", g.ade},   {"agg_z", g.agg_z},                 {"samples", g.samples}};
 }
 
+nlohmann::json sums_to_json(const SequenceSums& s) {
+  return {{"task_group", s.task_group}, {"records", s.records}, {"se", s.se},
+          {"se_disp", s.se_disp},       {"fde_sum", s.fde},     {"ade_sum", s.ade}};
+}
+
 nlohmann::json ablations_to_json(const std::map<std::string, AblationMetrics>& ablations) {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [name, a] : ablations) {
-    nlohmann::json groups = nlohmann::json::object();
+    nlohmann::json groups = nlohmann::json::object(), sequences = nlohmann::json::object();
     for (const auto& [g, metrics] : a.groups) groups[g] = group_to_json(metrics);
-    out[name] = {{"groups", groups}, {"agg_z", a.agg_z}, {"delta_x", a.delta_x}};
+    for (const auto& [seq, sums] : a.sequences) sequences[seq] = sums_to_json(sums);
+    out[name] = {{"groups", groups}, {"agg_z", a.agg_z}, {"delta_x", a.delta_x}, {"per_sequence", sequences}};
   }
   return out;
+}
+
+double number_field(const nlohmann::json& j, const char* key, const std::string& where) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number()) throw_bad_input(where + ": missing number '" + key + "'");
+  return it->get<double>();
 }
 
 nlohmann::json chunk_to_json(const Chunk& c) {
@@ -189,9 +232,31 @@ std::string string_field(const nlohmann::json& j, const char* key, const std::st
 }  // namespace
 
 nlohmann::json metrics_to_json(const EvalMetrics& m) {
-  nlohmann::json j = {{"ablations", ablations_to_json(m.ablations)}, {"draws", m.draws}};
+  nlohmann::json j = {{"ablations", ablations_to_json(m.ablations)}, {"draws", m.draws},
+                      {"headline", "draw 0 (the executed draw)"}};
+  if (!m.draw_mean.empty()) j["draw_mean"] = ablations_to_json(m.draw_mean);
   if (!m.best_of_k.empty()) j["best_of_k"] = ablations_to_json(m.best_of_k);
   return j;
+}
+
+std::map<std::string, SequenceSums> sequence_sums_from_json(const nlohmann::json& per_sequence, const std::string& where) {
+  if (!per_sequence.is_object()) throw_bad_input(where + ": expected an object of per-sequence sums");
+  std::map<std::string, SequenceSums> out;
+  for (const auto& [name, j] : per_sequence.items()) {
+    const std::string at = where + "." + name;
+    SequenceSums s;
+    s.task_group = string_field(j, "task_group", at);
+    s.records = static_cast<int64_t>(number_field(j, "records", at));
+    if (!j.contains("se") || !j["se"].is_array() || j["se"].size() != kActionDim)
+      throw_bad_input(at + ": 'se' must be 6 numbers");
+    for (int d = 0; d < kActionDim; ++d) s.se[d] = j["se"][d].get<double>();
+    s.se_disp = number_field(j, "se_disp", at);
+    s.fde = number_field(j, "fde_sum", at);
+    s.ade = number_field(j, "ade_sum", at);
+    if (s.records <= 0) throw_bad_input(at + ": 'records' must be positive");
+    out[name] = s;
+  }
+  return out;
 }
 
 nlohmann::json record_to_json(const PredictionRecord& r) {

@@ -14,8 +14,16 @@
 //    component's RMSE divided by its training-split std);
 //  - delta_x = agg_z(ablation) / agg_z(full), per model.
 // Groups: "aggregate" (every sample), "loading", "driving" (task groups).
-// With K draws per sample, "mean" pools every draw and "best_of_k" keeps, per
-// sample and ablation, the draw with the lowest z-space MSE over its chunk.
+// With K draws per sample there are three views of the same predictions:
+//  - "ablations", the headline: draw 0 alone, the one chunk the controller
+//    would execute (a robot runs one sample, not an average of several);
+//  - "draw_mean": the element-wise mean of the K chunks of a sample, scored
+//    as one prediction (how much of the single draw's error is its spread);
+//  - "best_of_k": per sample, the draw with the lowest z-space MSE against
+//    the truth (an oracle: it looks at the answer).
+// Every view also keeps per-sequence sums (SequenceSums), from which any
+// figure above except the per-step RMSE is recomputed over a resampled set
+// of sequences (bootstrap.h).
 #pragma once
 
 #include <array>
@@ -58,14 +66,26 @@ struct GroupMetrics {
   int64_t samples = 0;  // records that contributed (samples x draws for "mean")
 };
 
+// Sums over the records of one sequence (physical units): squared errors
+// per component and of the displacement over every step, FDE and ADE
+// summed over records, and the record count.
+struct SequenceSums {
+  std::string task_group;
+  int64_t records = 0;
+  std::array<double, kActionDim> se{};
+  double se_disp = 0, fde = 0, ade = 0;
+};
+
 struct AblationMetrics {
   std::map<std::string, GroupMetrics> groups;  // aggregate, loading, driving (when present)
   double agg_z = 0;    // of the aggregate group
   double delta_x = 0;  // agg_z / agg_z(full); 0 when there is no full
+  std::map<std::string, SequenceSums> sequences;  // by sequence name
 };
 
 struct EvalMetrics {
-  std::map<std::string, AblationMetrics> ablations;  // "mean" pooling
+  std::map<std::string, AblationMetrics> ablations;  // the headline: draw 0, the executed one
+  std::map<std::string, AblationMetrics> draw_mean;  // only when some sample has > 1 draw
   std::map<std::string, AblationMetrics> best_of_k;  // only when some sample has > 1 draw
   int draws = 1;
 };
@@ -74,9 +94,11 @@ struct EvalMetrics {
 // for z-space. Throws BadInput on non-finite values, naming the sample.
 EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const ComponentStats& action_stats);
 
-// metrics.json layout (issue 11):
+// metrics.json layout:
 // {"ablations": {"<name>": {"groups": {"aggregate": {"rmse": {...}, "fde", "ade", "samples", "agg_z",
-//   "rmse_per_step": [...]}, ...}, "agg_z", "delta_x"}}, "best_of_k": {...}, "draws": K}
+//   "rmse_per_step": [...]}, ...}, "agg_z", "delta_x",
+//   "per_sequence": {"<sequence>": {"task_group", "records", "se": [6], "se_disp", "fde_sum", "ade_sum"}}}},
+//  "draw_mean": {...}, "best_of_k": {...}, "draws": K, "headline": "draw 0 (the executed draw)"}
 nlohmann::json metrics_to_json(const EvalMetrics& metrics);
 
 // predictions.jsonl: one JSON object per line, {"sample", "sequence",
@@ -84,5 +106,8 @@ nlohmann::json metrics_to_json(const EvalMetrics& metrics);
 nlohmann::json record_to_json(const PredictionRecord& record);
 PredictionRecord record_from_json(const nlohmann::json& j, const std::string& where);
 std::vector<PredictionRecord> read_predictions(const std::string& path);
+
+// The "per_sequence" object of one ablation back as sums; `where` names it in errors.
+std::map<std::string, SequenceSums> sequence_sums_from_json(const nlohmann::json& per_sequence, const std::string& where);
 
 }  // namespace sensvla::eval

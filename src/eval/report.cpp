@@ -3,12 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/format.h"
+#include "eval/bootstrap.h"
 #include "eval/metrics.h"
 
 namespace sensvla::eval {
@@ -209,23 +211,32 @@ void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
   md << "## Findings of the paper, checked on this run\n\n";
   int n = 1;
   for (const auto& f : at(d, {"findings"})) {
-    md << n++ << ". " << f.at("claim").get<std::string>() << ": **" << (f.at("holds").get<bool>() ? "holds" : "does not hold")
-       << "** — " << f.at("numbers").get<std::string>() << ".\n";
+    md << n++ << ". " << f.at("claim").get<std::string>() << ": **" << f.at("verdict").get<std::string>() << "** — "
+       << f.at("numbers").get<std::string>() << ".\n";
   }
+  md << "\nA finding holds when the whole 95 % interval of the difference it rests on lies on its side, does not "
+        "hold when it lies wholly on the other, and is not distinguishable otherwise. Intervals: percentile "
+        "bootstrap over the test sequences (2,000 resamples within each task group, both models resampled "
+        "together).\n";
 }
 
 void demo_tables(const ModelMetrics& d, std::ostringstream& md) {
   const std::vector<ModelMetrics> models = {{"baseline", "eval/baseline/metrics.json", &at(d, {"eval", "baseline"})},
                                             {"sensvla", "eval/sensvla/metrics.json", &at(d, {"eval", "sensvla"})}};
   const auto& ours = models[1];
+  const bool intervals = has_sequence_sums(models);
+  std::unique_ptr<SequenceBootstrap> boot;
+  if (intervals) boot = std::make_unique<SequenceBootstrap>(models);
   md << "\n## Table I — physical RMSE by task group (full inputs; relative change of sensVLA vs the baseline)\n\n"
-     << table1_markdown(models) << "\n"
-     << "Units: vx m/s, steer rad, dx/dy/dx+dy/FDE/ADE m, arm_rate/bucket_rate rad/s. "
-     << at(ours, {"samples"}).get<int64_t>() << " validation samples (every " << at(ours, {"stride"}).get<int64_t>()
-     << "-th of " << at(ours, {"val_samples"}).get<int64_t>() << "), noise seed " << at(ours, {"seed"}).get<int64_t>()
-     << ", " << at(ours, {"draws"}).get<int>() << " draw per sample.\n\n"
+     << (intervals ? table1_interval_markdown(models, *boot) : table1_markdown(models)) << "\n"
+     << "Units: vx m/s, steer rad, dx/dy/dx+dy/FDE/ADE m, arm_rate/bucket_rate rad/s. Test split: "
+     << at(ours, {"scored_sequences"}).size() << " sequences, " << at(ours, {"samples"}).get<int64_t>()
+     << " samples (every " << at(ours, {"stride"}).get<int64_t>() << "-th of "
+     << at(ours, {"split_samples"}).get<int64_t>() << "), noise seed " << at(ours, {"seed"}).get<int64_t>() << ", "
+     << at(ours, {"draws"}).get<int>() << " draw(s) per sample; the figures score draw 0, the chunk the controller "
+     << "executes. Brackets: 95 % interval from resampling the test sequences.\n\n"
      << "## Table II — robustness ablations (Agg = mean z-space RMSE; Δ× = Agg / Agg(full))\n\n"
-     << table2_markdown(models) << "\n"
+     << (intervals ? table2_interval_markdown(models, *boot) : table2_markdown(models)) << "\n"
      << "The baseline has no BEV pathway, so it has no no-bev row. img-blur: Gaussian sigma "
      << format_fixed(number(ours, {"blur_sigma"}), 1) << " px.\n\n";
 }
@@ -250,10 +261,14 @@ void demo_data(const ModelMetrics& d, std::ostringstream& md) {
   md << "## Data\n\n"
      << data.at("sequences").get<int64_t>() << " sequences (" << scale.at("loading_sequences").get<int>() << " loading, "
      << scale.at("driving_sequences").get<int>() << " driving, " << format_fixed(scale.at("duration_s").get<double>(), 0)
-     << " s each; " << scale.at("val_per_group").get<int>() << " of each group held out for validation), "
+     << " s each), split by sequence into " << data.at("sequences_by_split").at("train").get<int64_t>()
+     << " training, " << data.at("sequences_by_split").at("val").get<int64_t>() << " validation ("
+     << scale.at("val_per_group").get<int>() << " of each group: checkpoint selection) and "
+     << data.at("sequences_by_split").at("test").get<int64_t>() << " test sequences ("
+     << scale.at("test_per_group").get<int>() << " of each group: every figure of this report); "
      << data.at("ticks").get<int64_t>() << " command ticks, " << data.at("samples").at("train").get<int64_t>()
-     << " training and " << data.at("samples").at("val").get<int64_t>()
-     << " validation samples.\n\nDiscard report (ticks not used as samples, by the first reason that applies):\n\n"
+     << " training, " << data.at("samples").at("val").get<int64_t>() << " validation and "
+     << data.at("samples").at("test").get<int64_t>() << " test samples.\n\nDiscard report (ticks not used as samples, by the first reason that applies):\n\n"
      << discard_table(data.at("discarded")) << "\n";
   if (!data.at("problems").empty()) {
     md << "Problems found while reading:\n\n";
@@ -268,14 +283,22 @@ void demo_training(const ModelMetrics& d, std::ostringstream& md) {
      << bev.at("steps").get<int64_t>() << " steps; validation occupancy IoU "
      << optional_figure(bev.at("val").at("occupancy_iou")) << ", mean class IoU "
      << optional_figure(bev.at("val").at("mean_iou")) << ".\n\n";
-  md << "## Training\n\n| model | steps | final loss | best validation Agg | samples/s | seconds |\n"
-        "|---|---:|---:|---:|---:|---:|\n";
+  md << "## Training\n\n| model | steps | LoRA trained in steps | final loss | best validation Agg | samples/s | seconds |\n"
+        "|---|---:|---:|---:|---:|---:|---:|\n";
   for (const char* model : {"baseline", "sensvla"}) {
     const auto& t = at(d, {"train", model});
-    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << format_fixed(t.at("final_loss").get<double>(), 3)
+    const auto& lora = t.at("lora");
+    const std::string lora_steps = lora.at("first_trained_step").is_null()
+                                       ? std::string("none")
+                                       : std::to_string(lora.at("first_trained_step").get<int64_t>()) + "–" +
+                                             std::to_string(lora.at("total_steps").get<int64_t>());
+    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << lora_steps << " | "
+       << format_fixed(t.at("final_loss").get<double>(), 3)
        << " | " << optional_figure(t.at("best_val_agg_z")) << " | " << format_fixed(t.at("samples_per_s").get<double>(), 1)
        << " | " << format_fixed(t.at("seconds").get<double>(), 0) << " |\n";
   }
+  md << "\nLoRA is frozen for the first `train.lora_freeze_share` of the optimizer steps (the paper's 1 epoch of "
+        "30) and trains in the rest; `best/` is the checkpoint with the lowest validation Agg.\n";
 }
 
 void demo_stage_times(const ModelMetrics& d, std::ostringstream& md) {

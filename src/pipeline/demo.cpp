@@ -24,6 +24,7 @@
 #include "core/progress.h"
 #include "core/timer.h"
 #include "data/dataset.h"
+#include "eval/bootstrap.h"
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "eval/qualitative.h"
@@ -40,30 +41,34 @@ DemoScale demo_scale(const std::string& name) {
   DemoScale s;
   s.name = name;
   if (name == "quick") {
-    s.loading_sequences = s.driving_sequences = 4;
+    s.loading_sequences = s.driving_sequences = 5;
     s.val_per_group = 1;
+    s.test_per_group = 1;
     s.duration_s = 30;
     s.bev_steps = 300;
     s.train_steps = 0;  // the config's 3 epochs of the 6 training sequences; the encoder cache makes 2 and 3 cheap
+                        // (LoRA frozen for the first 1/30 of them, train.lora_freeze_share)
     s.val_every = 160;
     s.val_batches = 8;
     s.viz_every = 4;
     s.eval_stride = 5;
   } else if (name == "full") {
-    s.loading_sequences = s.driving_sequences = 16;
-    s.val_per_group = 4;
+    s.loading_sequences = s.driving_sequences = 20;
+    s.val_per_group = 3;
+    s.test_per_group = 5;  // 10 test sequences: what the intervals resample
     s.duration_s = 60;
     s.bev_steps = 1500;
     // ~1 epoch of the 24 training sequences (~32k samples): more sequences, not more passes over few, is what
-    // held-out sequences need, and the whole run takes about 40 minutes on 2 cores (docs/eval.md).
+    // held-out sequences need (docs/eval.md). LoRA is frozen for steps 1-133 and trains in the other 3,867.
     s.train_steps = 4000;
     s.val_every = 1000;
     s.val_batches = 64;
     s.viz_every = 2;
     s.eval_stride = 4;
   } else if (name == "smoke") {  // the pipeline's own test: every stage, minutes not tens of minutes
-    s.loading_sequences = s.driving_sequences = 2;
+    s.loading_sequences = s.driving_sequences = 3;
     s.val_per_group = 1;
+    s.test_per_group = 1;
     s.duration_s = 12;
     s.bev_steps = 20;
     s.train_steps = 12;
@@ -125,7 +130,8 @@ std::string today() {
 
 nlohmann::json scale_json(const DemoScale& s) {
   return {{"loading_sequences", s.loading_sequences}, {"driving_sequences", s.driving_sequences},
-          {"val_per_group", s.val_per_group},         {"duration_s", s.duration_s},
+          {"val_per_group", s.val_per_group},         {"test_per_group", s.test_per_group},
+          {"duration_s", s.duration_s},
           {"bev_steps", s.bev_steps},                 {"train_steps", s.train_steps},
           {"val_every", s.val_every},                 {"val_batches", s.val_batches},
           {"viz_every", s.viz_every},                 {"eval_stride", s.eval_stride}};
@@ -222,13 +228,15 @@ void simulate(DemoRun& run) {
   run.doc["simulation"] = {{"preset", "demo"}, {"duration_s", run.scale.duration_s}, {"files", files}};
 }
 
-// 2: index; hold out the last val_per_group sequences of each group (the
-// scenario each was simulated as), so that validation has both.
+// 2: index; hold out the last test_per_group sequences of each group (the
+// scenario each was simulated as) for test and the val_per_group before them
+// for validation, so that both have both groups.
 void index_dataset(DemoRun& run) {
   std::vector<data::GroupedSequence> sequences;
   for (const auto& f : run.doc["simulation"]["files"])
     sequences.push_back({fs::path(f["path"].get<std::string>()).stem().string(), f["scenario"].get<std::string>()});
-  data::write_split_file(run.split_file, data::hold_out_last_per_group(sequences, run.scale.val_per_group));
+  data::write_split_file(run.split_file, data::hold_out_last_per_group(sequences, run.scale.val_per_group,
+                                                                              run.scale.test_per_group));
   data::DatasetOptions dopt;
   dopt.dir = run.data_dir;
   dopt.config = run.config.data;
@@ -280,32 +288,19 @@ void train_model(DemoRun& run, const std::string& model) {
   run.doc["train"][model] = train::train(to);
 }
 
-// One finding of the paper checked against the numbers.
-nlohmann::json finding(const std::string& claim, bool holds, const std::string& numbers) {
-  return {{"claim", claim}, {"holds", holds}, {"numbers", numbers}};
-}
-
+// The paper's findings on the test split, each decided by its 95 % interval
+// from resampling the test sequences (eval/bootstrap.h); the same resamples
+// give the report's intervals.
 nlohmann::json check_findings(const nlohmann::json& base, const nlohmann::json& ours) {
-  nlohmann::json f = nlohmann::json::array();
-  auto vx = [](const nlohmann::json& m) {
-    return m["ablations"]["full"]["groups"]["loading"]["rmse"]["vx"].get<double>();
-  };
-  const double b_vx = vx(base), o_vx = vx(ours);
-  f.push_back(finding("sensVLA's v_x RMSE on the loading group is below the baseline's", o_vx < b_vx,
-                      "sensVLA " + format_fixed(o_vx, 3) + " m/s vs baseline " + format_fixed(b_vx, 3) + " m/s (" +
-                          eval::relative_change(o_vx, b_vx) + ")"));
-  const double b_cam = base["ablations"]["no-cam"]["delta_x"].get<double>();
-  const double o_cam = ours["ablations"]["no-cam"]["delta_x"].get<double>();
-  f.push_back(finding("sensVLA's no-cam Δ× is below the baseline's", o_cam < b_cam,
-                      "sensVLA " + format_fixed(o_cam, 3) + " vs baseline " + format_fixed(b_cam, 3)));
-  const double o_bev = ours["ablations"]["no-bev"]["delta_x"].get<double>();
-  f.push_back(finding("sensVLA's no-bev Δ× is above 1.0 (the model relies on the BEV tokens)", o_bev > 1.0,
-                      "sensVLA no-bev Δ× " + format_fixed(o_bev, 3)));
-  return f;
+  const std::vector<eval::ModelMetrics> models = {{"baseline", "eval/baseline/metrics.json", &base},
+                                                  {"sensVLA", "eval/sensvla/metrics.json", &ours}};
+  const eval::SequenceBootstrap boot(models);
+  return eval::paper_findings(models, boot, 0, 1);
 }
 
-// 7: evaluation of the best checkpoint of each (EMA weights), every ablation;
-// then the paper's findings checked on the two.
+// 7: evaluation of the best checkpoint of each (EMA weights, chosen on
+// validation) on the test split, every ablation; then the paper's findings
+// checked on the two.
 void evaluate_models(DemoRun& run) {
   for (const char* model : kModels) {
     eval::EvalOptions eo;
@@ -323,7 +318,7 @@ void evaluate_models(DemoRun& run) {
   run.doc["findings"] = check_findings(run.doc["eval"]["baseline"], run.doc["eval"]["sensvla"]);
 }
 
-// 8: for each model, the middle kept tick of the first validation sequence
+// 8: for each model, the middle kept tick of the first test sequence
 // of each group; sensVLA's per-sequence trace of that sequence too.
 void draw_pictures(DemoRun& run) {
   nlohmann::json pictures = nlohmann::json::array();
@@ -338,7 +333,7 @@ void draw_pictures(DemoRun& run) {
     for (const std::string group : {"loading", "driving"}) {
       for (int s = 0; s < static_cast<int>(ds.sequences().size()); ++s) {
         const auto& seq = ds.sequences()[s];
-        if (seq.task_group != group || ds.split_of(s) != data::Split::Val || seq.kept.empty()) continue;
+        if (seq.task_group != group || ds.split_of(s) != data::Split::Test || seq.kept.empty()) continue;
         const int64_t t0 = seq.kept[seq.kept.size() / 2];
         const std::string png = "pictures/" + model + "_" + group + ".png";
         auto info = eval::render_sample_png(session, session.find_sample(eval::sample_id(seq.name, t0)),
@@ -386,7 +381,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
              std::to_string(scale.loading_sequences) + " loading + " + std::to_string(scale.driving_sequences) +
                  " driving sequences of " + format_fixed(scale.duration_s, 0) + " s",
              [&] { simulate(run); });
-  stages.run("index", "sync, discard report and a split with both task groups in validation",
+  stages.run("index", "sync, discard report and a train/val/test split with both task groups in val and test",
              [&] { index_dataset(run); });
   stages.run("vlm", "a random tiny Qwen3-VL checkpoint with the real Qwen3 tokenizer", [&] { make_vlm(run); });
   stages.run("bev", std::to_string(scale.bev_steps) + " steps of PointPillars pretraining on /ground_truth/bev",
@@ -395,7 +390,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
       scale.train_steps > 0 ? std::to_string(scale.train_steps) + " steps" : std::string("config epochs");
   for (const char* model : kModels)
     stages.run(model, "train (" + steps + ", tiny config)", [&] { train_model(run, model); });
-  stages.run("eval", "both models on the validation split, every ablation, predictions saved",
+  stages.run("eval", "both models on the test split, every ablation, predictions saved",
              [&] { evaluate_models(run); });
   stages.run("pictures", "BEV + camera views with both paths; per-sequence traces", [&] { draw_pictures(run); });
   const std::string report = (run.out / "report.md").string();

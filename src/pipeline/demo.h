@@ -2,17 +2,20 @@
 // simulated data it reproduces the paper's comparison end to end:
 //
 //   1 simulate   loading and driving sequences (sim/simulator.h)
-//   2 index      the dataset, a split with both task groups in validation
+//   2 index      the dataset, a train / validation / test split with both
+//                task groups in validation and in test
 //   3 vlm        a small random Qwen3-VL checkpoint (no weights can be
 //                downloaded here) with the real Qwen3 tokenizer
 //   4 bev        pretrain the PointPillars encoder on /ground_truth/bev
 //   5 baseline   train the camera-only baseline (tiny config)
 //   6 sensvla    train sensVLA with the frozen pretrained BEV encoder
-//   7 eval       both models, every ablation, predictions saved
+//   7 eval       both models on the test split, every ablation, predictions
+//                saved; the findings decided by sequence-bootstrap intervals
 //   8 pictures   BEV + cameras with both paths, per-sequence traces
 //   9 report     OUT/report.md (eval/report.h renders it from demo.json):
-//                Table I and II side by side, the three findings of the
-//                paper checked against the numbers, the discard report,
+//                Table I and II side by side with 95 % intervals, the three
+//                findings of the paper as "holds", "does not hold" or "not
+//                distinguishable at 95 %", the discard report,
 //                pictures, timing of every stage
 //
 // Orchestration only: each stage calls the library entry point of its own
@@ -35,7 +38,8 @@ namespace sensvla::pipeline {
 struct DemoScale {
   std::string name;
   int loading_sequences = 0, driving_sequences = 0;
-  int val_per_group = 0;  // sequences of each group held out for validation
+  int val_per_group = 0;   // sequences of each group held out for validation (checkpoint selection)
+  int test_per_group = 0;  // sequences of each group held out for the report
   double duration_s = 0;  // per sequence
   int64_t bev_steps = 0;
   int64_t train_steps = 0;  // 0: the config's epochs
@@ -45,7 +49,7 @@ struct DemoScale {
   int64_t eval_stride = 1;  // evaluate every N-th validation sample
 };
 
-// "quick" (under 30 minutes on 2 cores), "full" (what the README's results
+// "quick" (under 15 minutes on 2 cores), "full" (what the README's results
 // come from) or "smoke" (every stage in a few minutes: the demo's own test).
 DemoScale demo_scale(const std::string& name);
 

@@ -1,5 +1,6 @@
 if(TARGET sensvla_eval)
   sensvla_test(test_eval_metrics SOURCES test_metrics.cpp DEPS sensvla_eval LABELS unit)
+  sensvla_test(test_eval_bootstrap SOURCES test_bootstrap.cpp DEPS sensvla_eval LABELS unit)
 endif()
 if(TARGET sensvla_eval AND TARGET sensvla)
   sensvla_test(test_compare_cli SOURCES test_compare_cli.cpp DEPS sensvla_eval LABELS unit)

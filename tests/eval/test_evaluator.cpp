@@ -44,7 +44,7 @@ class EvaluatorTest : public ::testing::Test {
       sensvla::testing::write_fixture(data_ + "/seq_" + std::to_string(i) + ".mcap", f);
     }
     split_ = root_->path() + "/split.json";
-    sensvla::testing::write_bytes(split_, R"({"train": ["seq_0", "seq_1"], "val": ["seq_2", "seq_3"]})");
+    sensvla::testing::write_bytes(split_, R"({"train": ["seq_0", "seq_1"], "val": [], "test": ["seq_2", "seq_3"]})");
     const std::string vlm = policy::testing::write_tiny_vlm(root_->path());
     config_ = policy::testing::tiny_config(vlm);
     config_.train.batch_size = 4;
@@ -210,22 +210,48 @@ TEST_F(EvaluatorTest, SharedBatchPathMatchesThePerAblationReference) {
   }
 }
 
-// K draws: mean pools them, best-of-K picks per sample, so it is never worse.
-TEST_F(EvaluatorTest, BestOfKIsNeverWorseThanTheMean) {
+// K draws: the headline is draw 0 (the executed chunk), the draw mean and
+// best-of-K come beside it; best-of-K is never worse than draw 0, and the
+// headline equals a one-draw run's, whatever K.
+TEST_F(EvaluatorTest, DrawsReportTheExecutedDrawAndTheDrawMean) {
   auto o = options("baseline", "eval-k3");
   o.draws = 3;
   o.max_samples = 6;
   o.ablations = {"full"};
   const auto doc = evaluate(o);
   ASSERT_TRUE(doc.contains("best_of_k"));
+  ASSERT_TRUE(doc.contains("draw_mean"));
   EXPECT_EQ(doc["draws"], 3);
-  EXPECT_EQ(doc["ablations"]["full"]["groups"]["aggregate"]["samples"], 18);
+  EXPECT_EQ(doc["headline"], "draw 0 (the executed draw)");
+  EXPECT_EQ(doc["scored_split"], "test");
+  EXPECT_EQ(doc["scored_sequences"], (nlohmann::json{"seq_2", "seq_3"}));
+  EXPECT_EQ(doc["ablations"]["full"]["groups"]["aggregate"]["samples"], 6);
+  EXPECT_EQ(doc["draw_mean"]["full"]["groups"]["aggregate"]["samples"], 6);
   EXPECT_LE(doc["best_of_k"]["full"]["agg_z"].get<double>(), doc["ablations"]["full"]["agg_z"].get<double>() + 1e-12);
+  EXPECT_NE(doc["draw_mean"]["full"]["agg_z"].get<double>(), doc["ablations"]["full"]["agg_z"].get<double>());
+  // Per-sequence sums add up to the aggregate.
+  int64_t records = 0;
+  for (const auto& [seq, sums] : doc["ablations"]["full"]["per_sequence"].items()) records += sums["records"].get<int64_t>();
+  EXPECT_EQ(records, 6);
+  auto one = o;
+  one.draws = 1;
+  one.out_dir += "-one";
+  const auto single = evaluate(one);
+  EXPECT_DOUBLE_EQ(single["ablations"]["full"]["agg_z"].get<double>(), doc["ablations"]["full"]["agg_z"].get<double>());
+  EXPECT_FALSE(single.contains("draw_mean"));
   // Another seed gives other draws.
   o.seed = 1234;
   o.out_dir += "-seed";
   const auto other = evaluate(o);
   EXPECT_NE(other["ablations"]["full"]["agg_z"].get<double>(), doc["ablations"]["full"]["agg_z"].get<double>());
+  // The CLI prints both views.
+  auto r = sensvla::testing::run(sensvla::testing::sensvla_binary() + " eval --quiet --workers 1 --draws 2 --max-samples 2" +
+                                 " --ablations full --checkpoint " + root_->path() + "/baseline --data " + data_ +
+                                 " --split " + split_ + " --out " + root_->path() + "/eval-cli-k2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("headline: draw 0, the executed draw"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mean of the 2 draws"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("test samples of 2 sequences"), std::string::npos) << r.out;
 }
 
 // Bad input through the CLI: exit 2, one line naming what is wrong, no output directory.
@@ -242,19 +268,21 @@ TEST_F(EvaluatorTest, BadInputFailsCleanly) {
   const std::string ok = " --checkpoint " + root_->path() + "/baseline --split " + split_;
   // A checkpoint whose statistics are not those of this data (another split).
   const std::string other_split = root_->path() + "/other-split.json";
-  sensvla::testing::write_bytes(other_split, R"({"train": ["seq_0", "seq_2"], "val": ["seq_1", "seq_3"]})");
+  sensvla::testing::write_bytes(other_split, R"({"train": ["seq_0", "seq_2"], "val": [], "test": ["seq_1", "seq_3"]})");
   expect_bad("--checkpoint " + root_->path() + "/baseline --data " + data_ + " --split " + other_split,
              "norm_stats.");
   // No recordings.
   fs::create_directories(root_->path() + "/empty");
   expect_bad(ok + " --data " + root_->path() + "/empty", "empty");
-  // A split that leaves nothing to validate on.
-  const std::string no_val = root_->path() + "/no-val.json";
-  sensvla::testing::write_bytes(no_val, R"({"train": ["seq_0", "seq_1", "seq_2", "seq_3"], "val": []})");
-  expect_bad("--checkpoint " + root_->path() + "/baseline --data " + data_ + " --split " + no_val,
-             "no usable validation samples");
+  // A split that leaves nothing to test on (a train/val file of an older run).
+  const std::string no_test = root_->path() + "/no-test.json";
+  sensvla::testing::write_bytes(no_test, R"({"train": ["seq_0", "seq_1"], "val": ["seq_2", "seq_3"]})");
+  expect_bad("--checkpoint " + root_->path() + "/baseline --data " + data_ + " --split " + no_test,
+             "no usable test samples (the split has no test sequences");
+  expect_bad(ok + " --data " + data_ + " --on val", "no usable val samples");
+  expect_bad(ok + " --data " + data_ + " --on train", "--on");
   expect_bad(ok + " --data " + data_ + " --ablations full,no-lidar", "no-lidar");
-  expect_bad(ok + " --data " + data_ + " --samples 0", "--samples");
+  expect_bad(ok + " --data " + data_ + " --draws 0", "--draws");
   expect_bad("--checkpoint " + root_->path() + "/missing --data " + data_, "missing");
 
   // The statistics check can be waived for data the model was not trained on.

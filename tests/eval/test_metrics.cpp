@@ -92,14 +92,23 @@ TEST(Metrics, DeltaTimesIsAggOverFull) {
   EXPECT_NEAR(m.ablations.at("no-bev").agg_z, 2 * m.ablations.at("full").agg_z, 1e-12);
 }
 
-TEST(Metrics, BestOfKKeepsTheClosestDraw) {
+TEST(Metrics, HeadlineIsDrawZeroBesideTheDrawMeanAndBestOfK) {
   std::vector<PredictionRecord> records;
   records.push_back(record("a", "loading", "full", [](int, int d) { return d == 0 ? 2.0 : 0.0; }, 0));
-  records.push_back(record("a", "loading", "full", [](int, int d) { return d == 0 ? 1.0 : 0.0; }, 1));
+  records.push_back(record("a", "loading", "full", [](int, int d) { return d == 0 ? -1.0 : 0.0; }, 1));
   auto m = compute_metrics(records, action_stats());
   EXPECT_EQ(m.draws, 2);
-  EXPECT_NEAR(m.ablations.at("full").groups.at("aggregate").rmse.at("vx"), std::sqrt(2.5), 1e-12);  // pooled
-  EXPECT_EQ(m.ablations.at("full").groups.at("aggregate").samples, 2);
+  EXPECT_NEAR(m.ablations.at("full").groups.at("aggregate").rmse.at("vx"), 2.0, 1e-12);  // draw 0, executed
+  EXPECT_EQ(m.ablations.at("full").groups.at("aggregate").samples, 1);
+  EXPECT_NEAR(m.draw_mean.at("full").groups.at("aggregate").rmse.at("vx"), 0.5, 1e-12);  // mean chunk (2 - 1) / 2
+  EXPECT_EQ(m.draw_mean.at("full").groups.at("aggregate").samples, 1);
+  // Per-sequence sums: one record, vx off by 2 at every step.
+  const auto& sums = m.ablations.at("full").sequences.at("seq-a");
+  EXPECT_EQ(sums.records, 1);
+  EXPECT_NEAR(sums.se[0], 4.0 * kChunk, 1e-12);
+  const auto back = sequence_sums_from_json(metrics_to_json(m)["ablations"]["full"]["per_sequence"], "metrics.json");
+  EXPECT_NEAR(back.at("seq-a").se[0], sums.se[0], 1e-12);
+  EXPECT_EQ(back.at("seq-a").task_group, "loading");
   EXPECT_NEAR(m.best_of_k.at("full").groups.at("aggregate").rmse.at("vx"), 1.0, 1e-12);
   EXPECT_EQ(m.best_of_k.at("full").groups.at("aggregate").samples, 1);
 }

@@ -34,10 +34,11 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
 
   const std::string report = read_bytes(out + "/report.md");
   for (const char* needle : {"## Table I", "## Table II", "| no-bev |", "| loading | Δ vs baseline |",
-                             "Discard report", "## Time per stage", "v_x RMSE on the loading group"})
+                             "Discard report", "## Time per stage", "v_x RMSE on the loading group",
+                             "test sequences (1 of each group: every figure of this report)", "LoRA trained in steps"})
     EXPECT_NE(report.find(needle), std::string::npos) << needle;
   for (const auto& f : doc["findings"]) {
-    const std::string verdict = f["holds"].get<bool>() ? "**holds**" : "**does not hold**";
+    const std::string verdict = "**" + f["verdict"].get<std::string>() + "**";
     EXPECT_NE(report.find(f["claim"].get<std::string>() + ": " + verdict), std::string::npos) << f.dump();
   }
   ASSERT_GE(doc["pictures"].size(), 3u);
@@ -49,6 +50,10 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
   }
   EXPECT_TRUE(fs::exists(out + "/bev/encoder.safetensors"));
   EXPECT_TRUE(fs::exists(out + "/train/sensvla/loss.png"));
+  // Scored on the test split: the held-out tail of each group, none of it trained or validated on.
+  EXPECT_EQ(doc["data"]["sequences_by_split"]["test"], 2);
+  EXPECT_EQ(doc["eval"]["sensvla"]["scored_split"], "test");
+  EXPECT_EQ(doc["eval"]["sensvla"]["scored_sequences"].size(), 2u);
 
   // The kept predictions recompute to the reported Agg of every ablation.
   for (const char* model : {"baseline", "sensvla"}) {

@@ -1,0 +1,292 @@
+// Sequence bootstrap, interval tables and the paper's findings (see bootstrap.h).
+#include "eval/bootstrap.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/format.h"
+#include "core/norm_stats.h"
+#include "core/splitmix.h"
+
+namespace sensvla::eval {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const char* const kGroups[] = {"aggregate", "loading", "driving"};
+
+// Linear interpolation between order statistics of sorted values.
+double quantile(const std::vector<double>& sorted, double q) {
+  const double pos = q * double(sorted.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (pos - double(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+const nlohmann::json& member(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) throw_bad_input(where + ": missing key '" + key + "'");
+  return j[key];
+}
+
+std::string signed_fixed(double v, int decimals) { return (v >= 0 ? "+" : "") + format_fixed(v, decimals); }
+
+}  // namespace
+
+std::string verdict_name(Verdict v, double level) {
+  switch (v) {
+    case Verdict::Holds: return "holds";
+    case Verdict::DoesNotHold: return "does not hold";
+    case Verdict::NotDistinguishable: return "not distinguishable at " + format_fixed(100 * level, 0) + " %";
+  }
+  return "?";
+}
+
+Verdict verdict_below_zero(const Interval& d) {
+  if (d.high < 0) return Verdict::Holds;
+  if (d.low > 0) return Verdict::DoesNotHold;
+  return Verdict::NotDistinguishable;
+}
+
+bool has_sequence_sums(const std::vector<ModelMetrics>& models) {
+  for (const auto& m : models) {
+    if (!m.metrics->contains("action_std") || !m.metrics->contains("ablations")) return false;
+    for (const auto& [name, a] : (*m.metrics)["ablations"].items())
+      if (!a.contains("per_sequence")) return false;
+  }
+  return !models.empty();
+}
+
+SequenceBootstrap::SequenceBootstrap(const std::vector<ModelMetrics>& models, const BootstrapOptions& options)
+    : options_(options) {
+  if (models.empty()) throw_bad_input("bootstrap: no models");
+  if (options.resamples < 10) throw_bad_input("bootstrap: " + std::to_string(options.resamples) + " resamples, expected at least 10");
+  if (!(options.level > 0 && options.level < 1)) throw_bad_input("bootstrap: level must be in (0, 1)");
+  for (const auto& m : models) {
+    Model model;
+    model.source = m.source;
+    for (const auto& v : member(*m.metrics, "action_std", m.source)) model.action_std.push_back(v.get<double>());
+    if (model.action_std.size() != kActionDim) throw_bad_input(m.source + ": 'action_std' must be 6 numbers");
+    for (const auto& [name, a] : member(*m.metrics, "ablations", m.source).items()) {
+      const auto sums = sequence_sums_from_json(member(a, "per_sequence", m.source + ": ablations." + name),
+                                                m.source + ": ablations." + name + ".per_sequence");
+      if (names_.empty())
+        for (const auto& [seq, s] : sums) names_.push_back(seq), groups_.push_back(s.task_group);
+      std::vector<SequenceSums> ordered;
+      for (const auto& seq : names_) {
+        auto it = sums.find(seq);
+        if (it == sums.end() || sums.size() != names_.size())
+          throw_bad_input(m.source + ": ablations." + name + " scores other sequences than " + models[0].source +
+                          " (compare models on one test split)");
+        ordered.push_back(it->second);
+      }
+      model.ablations[name] = std::move(ordered);
+    }
+    models_.push_back(std::move(model));
+  }
+  // Stratified by task group: each resample keeps every group's size.
+  std::map<std::string, std::vector<size_t>> members;
+  for (size_t i = 0; i < groups_.size(); ++i) members[groups_[i]].push_back(i);
+  uint64_t state = splitmix64(options.seed ^ 0x626f6f74ull);  // "boot"
+  resamples_.assign(static_cast<size_t>(options.resamples), std::vector<double>(names_.size(), 0.0));
+  for (auto& weights : resamples_)
+    for (const auto& [group, list] : members)
+      for (size_t k = 0; k < list.size(); ++k) weights[list[(state = splitmix64(state)) % list.size()]] += 1.0;
+}
+
+bool SequenceBootstrap::has(size_t model, const std::string& ablation) const {
+  return model < models_.size() && models_[model].ablations.count(ablation) > 0;
+}
+
+const std::vector<SequenceSums>& SequenceBootstrap::sums(size_t model, const std::string& ablation) const {
+  auto it = models_.at(model).ablations.find(ablation);
+  if (it == models_[model].ablations.end())
+    throw_bad_input(models_[model].source + ": no ablation '" + ablation + "'");
+  return it->second;
+}
+
+Interval SequenceBootstrap::interval(const Quantity& quantity) const {
+  const std::vector<double> ones(names_.size(), 1.0);
+  Interval out;
+  out.estimate = quantity(MetricView(*this, ones));
+  std::vector<double> values;
+  values.reserve(resamples_.size());
+  for (const auto& w : resamples_) {
+    const double v = quantity(MetricView(*this, w));
+    if (std::isfinite(v)) values.push_back(v);
+  }
+  if (values.empty()) return {out.estimate, kNaN, kNaN};
+  std::sort(values.begin(), values.end());
+  const double tail = (1.0 - options_.level) / 2.0;
+  out.low = quantile(values, tail);
+  out.high = quantile(values, 1.0 - tail);
+  return out;
+}
+
+double MetricView::figure(size_t model, const std::string& ablation, const std::string& group,
+                          const std::string& key) const {
+  const auto& sums = boot_.sums(model, ablation);
+  double records = 0, se_disp = 0, fde = 0, ade = 0;
+  std::array<double, kActionDim> se{};
+  for (size_t i = 0; i < sums.size(); ++i) {
+    if (weights_[i] == 0 || (group != "aggregate" && boot_.groups_[i] != group)) continue;
+    const double w = weights_[i];
+    records += w * double(sums[i].records);
+    for (int d = 0; d < kActionDim; ++d) se[d] += w * sums[i].se[d];
+    se_disp += w * sums[i].se_disp, fde += w * sums[i].fde, ade += w * sums[i].ade;
+  }
+  if (records == 0) return kNaN;
+  const double steps = records * kChunk;
+  if (key == "fde") return fde / records;
+  if (key == "ade") return ade / records;
+  if (key == kDisplacementKey) return std::sqrt(se_disp / steps);
+  if (key == "agg_z") {
+    std::array<double, kActionDim> z{};
+    for (int d = 0; d < kActionDim; ++d) z[d] = z_rmse(std::sqrt(se[d] / steps), boot_.models_[model].action_std[d]);
+    return agg_z(z);
+  }
+  for (int d = 0; d < kActionDim; ++d)
+    if (key == kComponentKeys[d]) return std::sqrt(se[d] / steps);
+  throw_bad_input("bootstrap: unknown figure '" + key + "'");
+}
+
+double MetricView::delta_x(size_t model, const std::string& ablation) const {
+  return figure(model, ablation, "aggregate", "agg_z") / figure(model, "full", "aggregate", "agg_z");
+}
+
+std::string format_interval(const Interval& i, int decimals) {
+  if (!std::isfinite(i.low)) return format_fixed(i.estimate, decimals);
+  return format_fixed(i.estimate, decimals) + " [" + format_fixed(i.low, decimals) + ", " +
+         format_fixed(i.high, decimals) + "]";
+}
+
+namespace {
+
+std::vector<std::string> table1_keys() {
+  std::vector<std::string> c(kComponentKeys.begin(), kComponentKeys.end());
+  c.push_back(kDisplacementKey);
+  c.push_back("fde");
+  c.push_back("ade");
+  return c;
+}
+
+// "+2.3 % [-1.0, +5.5]": the relative change of model m against r, in percent.
+std::string relative_interval(const SequenceBootstrap& boot, size_t m, size_t r, const std::string& ablation,
+                              const std::string& group, const std::string& key) {
+  const Interval i = boot.interval([&](const MetricView& v) {
+    const double ref = v.figure(r, ablation, group, key);
+    return 100.0 * (v.figure(m, ablation, group, key) - ref) / ref;
+  });
+  if (!std::isfinite(i.low)) return signed_fixed(i.estimate, 1) + " %";
+  return signed_fixed(i.estimate, 1) + " % [" + signed_fixed(i.low, 1) + ", " + signed_fixed(i.high, 1) + "]";
+}
+
+}  // namespace
+
+std::string table1_interval_markdown(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot,
+                                     const std::string& ablation) {
+  std::ostringstream s;
+  const auto keys = table1_keys();
+  s << "| group | model |";
+  for (const auto& k : keys) s << " " << (k == "fde" ? "FDE" : k == "ade" ? "ADE" : k) << " |";
+  s << "\n|---|---|";
+  for (size_t i = 0; i < keys.size(); ++i) s << "---:|";
+  s << "\n";
+  for (const char* group : kGroups) {
+    if (!std::isfinite(boot.interval([&](const MetricView& v) { return v.figure(0, ablation, group, "vx"); }).estimate))
+      continue;
+    for (size_t mi = 0; mi < models.size(); ++mi) {
+      s << "| " << group << " | " << models[mi].name << " |";
+      for (const auto& k : keys)
+        s << " " << format_interval(boot.interval([&](const MetricView& v) { return v.figure(mi, ablation, group, k); }), 3)
+          << " |";
+      s << "\n";
+      if (mi == 0) continue;
+      s << "| " << group << " | Δ vs " << models[0].name << " |";
+      for (const auto& k : keys) s << " " << relative_interval(boot, mi, 0, ablation, group, k) << " |";
+      s << "\n";
+    }
+  }
+  return s.str();
+}
+
+std::string table2_interval_markdown(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot) {
+  std::ostringstream s;
+  s << "| ablation |";
+  for (const auto& m : models) s << " " << m.name << " Agg | " << m.name << " Δ× |";
+  for (size_t mi = 1; mi < models.size(); ++mi) s << " Δ× " << models[mi].name << " − " << models[0].name << " |";
+  s << "\n|---|";
+  for (size_t i = 0; i < models.size(); ++i) s << "---:|---:|";
+  for (size_t mi = 1; mi < models.size(); ++mi) s << "---:|";
+  s << "\n";
+  nlohmann::json all = {{"ablations", nlohmann::json::object()}};
+  for (const auto& m : models)
+    for (const auto& name : ablation_order(*m.metrics)) all["ablations"][name] = true;
+  for (const auto& ablation : ablation_order(all)) {
+    s << "| " << ablation << " |";
+    for (size_t mi = 0; mi < models.size(); ++mi) {
+      if (!boot.has(mi, ablation)) {
+        s << " – | – |";
+        continue;
+      }
+      s << " " << format_interval(boot.interval([&](const MetricView& v) { return v.figure(mi, ablation, "aggregate", "agg_z"); }), 3)
+        << " | " << format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(mi, ablation); }), 2) << " |";
+    }
+    for (size_t mi = 1; mi < models.size(); ++mi) {
+      if (!boot.has(mi, ablation) || !boot.has(0, ablation) || ablation == "full") {
+        s << " – |";
+        continue;
+      }
+      s << " " << format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(mi, ablation) - v.delta_x(0, ablation); }), 3)
+        << " |";
+    }
+    s << "\n";
+  }
+  return s.str();
+}
+
+namespace {
+
+nlohmann::json finding(const SequenceBootstrap& boot, const std::string& claim, const Interval& difference,
+                       const std::string& numbers) {
+  const Verdict v = verdict_below_zero(difference);
+  return {{"claim", claim},
+          {"verdict", verdict_name(v, boot.options().level)},
+          {"holds", v == Verdict::Holds},
+          {"numbers", numbers},
+          {"difference", {{"estimate", difference.estimate}, {"low", difference.low}, {"high", difference.high}}}};
+}
+
+}  // namespace
+
+nlohmann::json paper_findings(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot, size_t b,
+                              size_t o) {
+  nlohmann::json f = nlohmann::json::array();
+  const std::string level = format_fixed(100 * boot.options().level, 0) + " %";
+  auto vx = [&](size_t m) { return [&, m](const MetricView& v) { return v.figure(m, "full", "loading", "vx"); }; };
+  const Interval d_vx = boot.interval([&](const MetricView& v) { return vx(o)(v) - vx(b)(v); });
+  f.push_back(finding(boot, "sensVLA's v_x RMSE on the loading group is below the baseline's", d_vx,
+                      models[o].name + " " + format_interval(boot.interval(vx(o)), 3) + " m/s vs " + models[b].name + " " +
+                          format_interval(boot.interval(vx(b)), 3) + " m/s; difference " + format_interval(d_vx, 3) +
+                          " m/s (" + level + " interval)"));
+  if (boot.has(o, "no-cam") && boot.has(b, "no-cam")) {
+    const Interval d_cam = boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-cam") - v.delta_x(b, "no-cam"); });
+    f.push_back(finding(boot, "sensVLA's no-cam Δ× is below the baseline's", d_cam,
+                        models[o].name + " " + format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-cam"); }), 3) +
+                            " vs " + models[b].name + " " +
+                            format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(b, "no-cam"); }), 3) +
+                            "; difference " + format_interval(d_cam, 3)));
+  }
+  if (boot.has(o, "no-bev")) {
+    const Interval bev = boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-bev"); });
+    const Interval d_bev{1.0 - bev.estimate, 1.0 - bev.high, 1.0 - bev.low};
+    f.push_back(finding(boot, "sensVLA's no-bev Δ× is above 1.0 (the model relies on the BEV tokens)", d_bev,
+                        models[o].name + " no-bev Δ× " + format_interval(bev, 3)));
+  }
+  return f;
+}
+
+}  // namespace sensvla::eval

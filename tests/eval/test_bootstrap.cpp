@@ -1,0 +1,126 @@
+// The sequence bootstrap (eval/bootstrap.h) on synthetic evaluations whose
+// true figures are known: its 95 % intervals of a model's RMSE and of the
+// difference between two models cover the truth at about the stated rate
+// over many repeated "test splits"; verdicts follow the interval; models
+// scored on other sequences are refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/bootstrap.h"
+#include "eval/metrics.h"
+#include "test_util.h"
+
+namespace sensvla::eval {
+namespace {
+
+ComponentStats unit_stats() {
+  ComponentStats s;
+  for (int i = 0; i < kActionDim; ++i) s.names.push_back(kActionNames[i]);
+  s.mean = {0, 0, 0, 0, 0, 0};
+  s.std = s.min = s.max = s.q01 = s.q99 = {1, 1, 1, 1, 1, 1};
+  s.count = 1;
+  return s;
+}
+
+// One model's metrics.json over `sigma2.size()` sequences: sequence s has
+// kRecords samples whose vx errors are N(0, scale^2 sigma2[s]) at every step.
+constexpr int kRecords = 10;
+nlohmann::json synthetic_eval(const std::vector<double>& sigma2, double scale, std::mt19937_64& rng) {
+  std::vector<PredictionRecord> records;
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (size_t s = 0; s < sigma2.size(); ++s) {
+    const std::string seq = "seq_" + std::to_string(s);
+    for (int i = 0; i < kRecords; ++i) {
+      PredictionRecord r{seq + "@" + std::to_string(i), seq, s % 2 ? "driving" : "loading", "full", 0, {}, {}};
+      for (int k = 0; k < kChunk; ++k) r.predicted[k][0] = scale * std::sqrt(sigma2[s]) * normal(rng);
+      records.push_back(r);
+    }
+  }
+  auto j = metrics_to_json(compute_metrics(records, unit_stats()));
+  j["action_std"] = {1, 1, 1, 1, 1, 1};
+  return j;
+}
+
+Interval vx_of(const SequenceBootstrap& boot, size_t model) {
+  return boot.interval([model](const MetricView& v) { return v.figure(model, "full", "aggregate", "vx"); });
+}
+
+TEST(Bootstrap, IntervalsCoverTheKnownFiguresAtTheStatedRate) {
+  // Sequence difficulty sigma^2 ~ U(0.5, 1.5), so the population vx RMSE is
+  // sqrt(E sigma^2) = 1 for model A and 1.2 for model B (independent errors):
+  // the true difference is 0.2.
+  std::mt19937_64 rng(12345);
+  std::uniform_real_distribution<double> difficulty(0.5, 1.5);
+  const int repeats = 300;
+  int covered_a = 0, covered_diff = 0, holds = 0;
+  for (int rep = 0; rep < repeats; ++rep) {
+    std::vector<double> sigma2(24);
+    for (auto& v : sigma2) v = difficulty(rng);
+    const auto a = synthetic_eval(sigma2, 1.0, rng), b = synthetic_eval(sigma2, 1.2, rng);
+    const std::vector<ModelMetrics> models = {{"a", "a.json", &a}, {"b", "b.json", &b}};
+    BootstrapOptions o;
+    o.resamples = 400;
+    o.seed = static_cast<uint64_t>(rep);
+    const SequenceBootstrap boot(models, o);
+    ASSERT_EQ(boot.sequences(), 24u);
+    const Interval ia = vx_of(boot, 0);
+    covered_a += ia.low <= 1.0 && 1.0 <= ia.high;
+    const Interval d = boot.interval([](const MetricView& v) {
+      return v.figure(1, "full", "aggregate", "vx") - v.figure(0, "full", "aggregate", "vx");
+    });
+    covered_diff += d.low <= 0.2 && 0.2 <= d.high;
+    holds += verdict_below_zero({-d.estimate, -d.high, -d.low}) == Verdict::Holds;  // "a is below b"
+  }
+  std::printf("coverage over %d repeats: figure %d, difference %d; difference found in %d\n", repeats, covered_a,
+              covered_diff, holds);
+  // Nominal 95 %; a percentile bootstrap of 24 sequences covers a little less.
+  EXPECT_GE(covered_a, int(0.88 * repeats)) << covered_a << " of " << repeats;
+  EXPECT_LE(covered_a, int(0.99 * repeats)) << covered_a << " of " << repeats;
+  EXPECT_GE(covered_diff, int(0.88 * repeats)) << covered_diff << " of " << repeats;
+  EXPECT_LE(covered_diff, int(0.99 * repeats)) << covered_diff << " of " << repeats;
+  // A 20 % difference over 24 sequences is found most of the time, not always.
+  EXPECT_GT(holds, repeats / 2);
+}
+
+TEST(Bootstrap, VerdictsFollowTheInterval) {
+  EXPECT_EQ(verdict_below_zero({-0.3, -0.5, -0.1}), Verdict::Holds);
+  EXPECT_EQ(verdict_below_zero({0.3, 0.1, 0.5}), Verdict::DoesNotHold);
+  EXPECT_EQ(verdict_below_zero({-0.1, -0.3, 0.1}), Verdict::NotDistinguishable);
+  EXPECT_EQ(verdict_name(Verdict::NotDistinguishable), "not distinguishable at 95 %");
+  // The same model twice: every difference is exactly 0, never decided.
+  std::mt19937_64 rng(1);
+  std::vector<double> sigma2(8, 1.0);
+  const auto a = synthetic_eval(sigma2, 1.0, rng);
+  const std::vector<ModelMetrics> same = {{"a", "a.json", &a}, {"a2", "a2.json", &a}};
+  const SequenceBootstrap boot(same);
+  const Interval d = boot.interval([](const MetricView& v) {
+    return v.figure(1, "full", "loading", "vx") - v.figure(0, "full", "loading", "vx");
+  });
+  EXPECT_EQ(d.low, 0.0);
+  EXPECT_EQ(d.high, 0.0);
+  EXPECT_EQ(verdict_below_zero(d), Verdict::NotDistinguishable);
+  // Interval tables carry brackets.
+  EXPECT_NE(table1_interval_markdown(same, boot).find(" ["), std::string::npos);
+  EXPECT_NE(table2_interval_markdown(same, boot).find("| full |"), std::string::npos);
+}
+
+TEST(Bootstrap, ModelsOnOtherSequencesOrWithoutSumsAreRefused) {
+  std::mt19937_64 rng(2);
+  const auto a = synthetic_eval(std::vector<double>(6, 1.0), 1.0, rng);
+  const auto b = synthetic_eval(std::vector<double>(5, 1.0), 1.0, rng);
+  const std::vector<ModelMetrics> models = {{"a", "a.json", &a}, {"b", "b.json", &b}};
+  EXPECT_NE(sensvla::testing::error_of([&] { SequenceBootstrap boot(models); }).find("b.json: ablations.full scores other sequences"),
+            std::string::npos);
+  nlohmann::json old = a;
+  old.erase("action_std");
+  EXPECT_FALSE(has_sequence_sums({{"old", "old.json", &old}}));
+  EXPECT_TRUE(has_sequence_sums({{"a", "a.json", &a}}));
+}
+
+}  // namespace
+}  // namespace sensvla::eval
