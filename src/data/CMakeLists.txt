@@ -11,14 +11,16 @@ if(NOT SENSVLA_MODEL_ONLY)
       bev_samples.cpp
       dataset.cpp
       index_cache.cpp
+      live_recording.cpp
       loader.cpp
       recording.cpp
+      recording_builder.cpp
       sample.cpp
       split.cpp
       stats.cpp
       sync.cpp
       transforms.cpp
     DEPS sensvla_core sensvla_io Threads::Threads)
-  sensvla_torch_free(assembler.cpp bev_labels.cpp bev_samples.cpp dataset.cpp index_cache.cpp recording.cpp
-                     sample.cpp split.cpp stats.cpp sync.cpp transforms.cpp)
+  sensvla_torch_free(assembler.cpp bev_labels.cpp bev_samples.cpp dataset.cpp index_cache.cpp live_recording.cpp
+                     recording.cpp recording_builder.cpp sample.cpp split.cpp stats.cpp sync.cpp transforms.cpp)
 endif()

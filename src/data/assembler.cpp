@@ -67,19 +67,61 @@ io::ReadOptions covering_read(const std::vector<WantedMessage>& wanted) {
   return read;
 }
 
+namespace {
+
+class FileMessageSource : public MessageSource {
+ public:
+  FileMessageSource(std::string path, std::shared_ptr<io::ChunkCache> chunk_cache)
+      : path_(std::move(path)), chunk_cache_(std::move(chunk_cache)) {}
+
+  size_t fetch(const std::vector<WantedMessage>& wanted, const Found& found) override {
+    if (!reader_) {
+      io::ReaderOptions options;
+      options.chunk_cache = chunk_cache_;
+      reader_ = io::McapReader::open(path_, options);
+    }
+    size_t count = 0;
+    reader_->read_messages(covering_read(wanted), [&](const io::MessageView& m) {
+      for (size_t i = 0; i < wanted.size(); ++i) {
+        const WantedMessage& w = wanted[i];
+        if (w.ref.sequence != m.sequence || w.ref.log_time != m.log_time || w.topic != m.channel->topic) continue;
+        ++count;
+        found(i, m.data, m.size, path_ + ": " + w.topic + " message at offset " + std::to_string(m.end_offset));
+        break;
+      }
+    });
+    return count;
+  }
+
+ private:
+  std::string path_;
+  std::shared_ptr<io::ChunkCache> chunk_cache_;
+  std::unique_ptr<io::McapReader> reader_;
+};
+
+}  // namespace
+
+std::unique_ptr<MessageSource> file_message_source(std::string path, std::shared_ptr<io::ChunkCache> chunk_cache) {
+  return std::make_unique<FileMessageSource>(std::move(path), std::move(chunk_cache));
+}
+
 SampleAssembler::SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
                                  std::shared_ptr<io::ChunkCache> chunk_cache)
+    : SampleAssembler(recording, config, file_message_source(recording->path, std::move(chunk_cache))) {}
+
+SampleAssembler::SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
+                                 std::unique_ptr<MessageSource> source)
     : recording_(std::move(recording)),
       config_(config),
-      chunk_cache_(std::move(chunk_cache)),
+      source_(std::move(source)),
       cloud_(std::make_unique<io::msg::PointCloud2>()) {}
 
 SampleAssembler::~SampleAssembler() = default;
 
-void SampleAssembler::assemble(int64_t t0, Sample* out, bool with_lidar, StageTimes* times) {
+void SampleAssembler::assemble(int64_t t0, Sample* out, bool with_lidar, StageTimes* times, bool with_actions) {
   const Recording& r = *recording_;
   Stopwatch watch;
-  assemble_lowdim(r, t0, config_, out);
+  assemble_lowdim(r, t0, config_, out, with_actions);
   if (times) times->lowdim_s += watch.seconds();
   std::vector<WantedMessage> wanted;
   for (int i = 0; i < Topics::kCameras; ++i) {
@@ -104,13 +146,13 @@ void SampleAssembler::assemble(int64_t t0, Sample* out, bool with_lidar, StageTi
 
 namespace {
 
-void decode_camera(const io::MessageView& m, bool raw, const std::string& where, io::RgbImage* into) {
+void decode_camera(const uint8_t* data, size_t size, bool raw, const std::string& where, io::RgbImage* into) {
   if (!raw) {
-    const auto image = io::decode<io::msg::CompressedImage>(m.data, m.size);
+    const auto image = io::decode<io::msg::CompressedImage>(data, size);
     io::decode_jpeg_into(image.data.data(), image.data.size(), where, into);
     return;
   }
-  const auto image = io::decode<io::msg::Image>(m.data, m.size);
+  const auto image = io::decode<io::msg::Image>(data, size);
   into->width = static_cast<int>(image.width);
   into->height = static_cast<int>(image.height);
   into->pixels.resize(size_t{image.width} * image.height * 3);
@@ -123,36 +165,24 @@ void decode_camera(const io::MessageView& m, bool raw, const std::string& where,
 
 void SampleAssembler::read_heavy(const std::vector<WantedMessage>& wanted, Sample* out, bool with_lidar, StageTimes* times) {
   const Recording& r = *recording_;
-  if (!reader_) {
-    io::ReaderOptions options;
-    options.chunk_cache = chunk_cache_;
-    reader_ = io::McapReader::open(r.path, options);
-  }
-  const io::ReadOptions read = covering_read(wanted);
   const int64_t t0 = out->t0_ns;
-  const Pose odom_to_lf = inverse(compose(odom_pose_at(r, t0), frame_pose(r, r.lidar_frame[0])));
-  size_t found = 0;
+  const Pose odom_to_lf = with_lidar ? inverse(compose(odom_pose_at(r, t0), frame_pose(r, r.lidar_frame[0]))) : Pose{};
   Stopwatch watch;
-  double inner = 0;  // decode + lidar time inside the read callback
-  reader_->read_messages(read, [&](const io::MessageView& m) {
-    for (const auto& w : wanted) {
-      if (w.ref.sequence != m.sequence || w.ref.log_time != m.log_time || w.topic != m.channel->topic) continue;
-      ++found;
-      Stopwatch stage;
-      const std::string where = r.path + ": " + w.topic + " message at offset " + std::to_string(m.end_offset);
-      if (w.camera >= 0) {
-        decode_camera(m, w.ref.raw_image, where, &out->cameras[w.camera]);
-        if (times) times->decode_s += stage.seconds();
-      } else if (with_lidar) {
-        io::decode_into(m.data, m.size, cloud_.get());
-        const double decoded = stage.seconds();
-        compensate_sweep(r, *cloud_, frame_pose(r, r.lidar_frame[w.lidar]), odom_to_lf, t0, &out->points);
-        if (times) times->lidar_s += stage.seconds() - decoded;
-        inner -= decoded;  // CDR decode of the sweep counts as read
-      }
-      inner += stage.seconds();
-      break;
+  double inner = 0;  // decode + lidar time inside the fetch callback
+  const size_t found = source_->fetch(wanted, [&](size_t i, const uint8_t* data, size_t size, const std::string& where) {
+    const WantedMessage& w = wanted[i];
+    Stopwatch stage;
+    if (w.camera >= 0) {
+      decode_camera(data, size, w.ref.raw_image, where, &out->cameras[w.camera]);
+      if (times) times->decode_s += stage.seconds();
+    } else if (with_lidar) {
+      io::decode_into(data, size, cloud_.get());
+      const double decoded = stage.seconds();
+      compensate_sweep(r, *cloud_, frame_pose(r, r.lidar_frame[w.lidar]), odom_to_lf, t0, &out->points);
+      if (times) times->lidar_s += stage.seconds() - decoded;
+      inner -= decoded;  // CDR decode of the sweep counts as read
     }
+    inner += stage.seconds();
   });
   if (times) times->read_s += watch.seconds() - inner;
   if (found != wanted.size())

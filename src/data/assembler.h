@@ -8,12 +8,18 @@
 // + t (the sweep stamp is the sweep START, t >= 0 the offset). Points later
 // than t0 (the tail of a sweep that started just before t0) are not yet
 // observable at t0 and are left out; non-finite points are skipped.
+// The heavy messages come from a MessageSource: the recording's file (one
+// covering read per sample) or a live recording's in-memory store
+// (live_recording.h); either way the same lines below decode and
+// accumulate them, so a live observation is built exactly like a training
+// sample.
 // One assembler per worker thread: it keeps its own reader and buffers;
 // readers of several workers may share one chunk cache (io/chunk_cache.h),
 // so a chunk decompressed for one sample serves its neighbours too.
 // Torch-free.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -64,16 +70,37 @@ struct WantedMessage {
 // second thread would only add latency).
 io::ReadOptions covering_read(const std::vector<WantedMessage>& wanted);
 
+// Where the bytes of a sample's heavy messages are found again.
+class MessageSource {
+ public:
+  // wanted[index] found: its CDR bytes (valid during the call) and `where`,
+  // the message's name for error lines.
+  using Found = std::function<void(size_t index, const uint8_t* data, size_t size, const std::string& where)>;
+  virtual ~MessageSource() = default;
+  // Calls `found` once for each of `wanted` it holds, in log-time order
+  // (ties in recorded order: the order the lidar points are accumulated
+  // in); returns how many it found.
+  virtual size_t fetch(const std::vector<WantedMessage>& wanted, const Found& found) = 0;
+};
+
+// The recording file at `path` (opened at the first fetch), one
+// covering_read per fetch; `chunk_cache` may be null.
+std::unique_ptr<MessageSource> file_message_source(std::string path, std::shared_ptr<io::ChunkCache> chunk_cache);
+
 class SampleAssembler {
  public:
-  // `chunk_cache` may be null (every sample decompresses its chunks).
+  // Reads the recording's file; `chunk_cache` may be null (every sample
+  // decompresses its chunks).
   SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config,
                   std::shared_ptr<io::ChunkCache> chunk_cache = nullptr);
+  // Reads the heavy messages from `source` (a live recording's store).
+  SampleAssembler(std::shared_ptr<const Recording> recording, DataConfig config, std::unique_ptr<MessageSource> source);
   ~SampleAssembler();
 
   // Builds the full sample at a kept tick. `with_lidar` false leaves the
-  // points empty (the baseline model loads no lidar).
-  void assemble(int64_t t0, Sample* out, bool with_lidar = true, StageTimes* times = nullptr);
+  // points empty (the baseline model loads no lidar); `with_actions` false
+  // leaves the action chunk empty (live: there is no future yet).
+  void assemble(int64_t t0, Sample* out, bool with_lidar = true, StageTimes* times = nullptr, bool with_actions = true);
 
   const Recording& recording() const { return *recording_; }
 
@@ -82,8 +109,7 @@ class SampleAssembler {
 
   std::shared_ptr<const Recording> recording_;
   DataConfig config_;
-  std::shared_ptr<io::ChunkCache> chunk_cache_;
-  std::unique_ptr<io::McapReader> reader_;
+  std::unique_ptr<MessageSource> source_;
   std::unique_ptr<io::msg::PointCloud2> cloud_;  // reused decode buffer
 };
 

@@ -3,13 +3,14 @@
 // stamped references to re-read at sample assembly, the static calibration,
 // the task group and the damage found on the way.
 //
-// Loading reads the file once in on-disk order, so a stamp lower than its
-// predecessor on the same topic is seen as the recorder wrote it: such
-// steps are kept as `backwards` events (the index discards the ticks whose
-// window they touch) and each stream is then sorted by stamp. A message that
-// does not decode, or a cloud/image whose layout is unusable, is a Problem
-// line and is left out of its stream; the reader's own damage reports
-// (truncated tail, corrupt chunk) are kept the same way. Torch-free.
+// Loading reads the file once in on-disk order through a RecordingBuilder
+// (recording_builder.h, which also grows live recordings), so a stamp lower
+// than its predecessor on the same topic is seen as the recorder wrote it:
+// such steps are kept as `backwards` events (the index discards the ticks
+// whose window they touch) and each stream is kept sorted by stamp. A
+// message that does not decode, or a cloud/image whose layout is unusable,
+// is a Problem line and is left out of its stream; the reader's own damage
+// reports (truncated tail, corrupt chunk) are kept the same way. Torch-free.
 #pragma once
 
 #include <array>
@@ -52,10 +53,11 @@ struct JointValue {
 struct CommandValue {
   double vx = 0, articulation = 0, boom_rate = 0, bucket_rate = 0;
 };
-// Where a heavy message lies in the file, to fetch it again.
+// Where a heavy message lies in the file (or a live recording's store), to
+// fetch it again.
 struct MessageRef {
   uint64_t log_time = 0;
-  uint32_t sequence = 0;
+  uint32_t sequence = 0;  // the channel's MCAP sequence; live: the arrival number
   bool raw_image = false;  // camera: sensor_msgs/Image instead of CompressedImage
 };
 
@@ -67,7 +69,7 @@ struct BackwardsStep {
 
 template <class T>
 struct Series {
-  std::vector<int64_t> stamps;  // ns, ascending after load
+  std::vector<int64_t> stamps;  // ns, ascending (ties in arrival order)
   std::vector<T> values;
   size_t size() const { return stamps.size(); }
 };

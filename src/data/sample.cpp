@@ -55,7 +55,7 @@ std::string prompt_at(const Recording& r, int64_t t0) {
   return i < 0 ? std::string() : r.prompt.values[i];
 }
 
-void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& c, Sample* out) {
+void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& c, Sample* out, bool with_actions) {
   const int64_t dt = tick_ns(c);
   out->sequence = r.name;
   out->task_group = r.task_group;
@@ -69,6 +69,13 @@ void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& c, Sample
     const auto s = state_at(r, t0 - int64_t{k} * c.history_stride * dt);
     std::copy(s.begin(), s.end(), out->history.begin() + (c.history_length - k) * kStateDim);
   }
+  out->actions.clear();
+  if (with_actions) assemble_actions(r, t0, c, out);
+  out->normalized = false;
+}
+
+void assemble_actions(const Recording& r, int64_t t0, const DataConfig& c, Sample* out) {
+  const int64_t dt = tick_ns(c);
   // (dx, dy): the pose difference of consecutive chunk steps rotated into
   // base_link at step 0 (SPEC §1), so the ego path is their running sum.
   const Pose p0 = odom_pose_at(r, t0);
@@ -91,7 +98,6 @@ void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& c, Sample
     a[5] = static_cast<float>(cmd.bucket_rate);
     prev = next;
   }
-  out->normalized = false;
 }
 
 }  // namespace sensvla::data

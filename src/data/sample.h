@@ -57,7 +57,11 @@ struct Sample {
 
 // The cheap part: state, history and action chunk (no file access). The tick
 // must be one the index kept (the needed samples are then within tolerance).
-void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& config, Sample* out);
+// `with_actions` false leaves `actions` empty and reads nothing after t0
+// but the odometry sample that brackets t0 (live: no future yet).
+void assemble_lowdim(const Recording& r, int64_t t0, const DataConfig& config, Sample* out, bool with_actions = true);
+// The action chunk at t0 alone (assemble_lowdim's last step).
+void assemble_actions(const Recording& r, int64_t t0, const DataConfig& config, Sample* out);
 
 // State vector at a tick: odometry twist interpolated, IMUs nearest sample.
 std::array<float, kStateDim> state_at(const Recording& r, int64_t t);

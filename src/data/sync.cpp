@@ -141,6 +141,84 @@ class Rules {
 
 }  // namespace
 
+namespace {
+
+// The live rules of decide_live (sync.h), each returning "" or its reason.
+class LiveRules {
+ public:
+  LiveRules(const Recording& r, const DataConfig& c, int64_t t0) : r_(r), c_(c), t0_(t0), n_(needs_of(t0, c)) {
+    n_.chunk.resize(1);  // t0 only
+  }
+
+  std::string backwards() const {
+    const int64_t tol = seconds_ns(c_.sensor_tolerance_s);
+    const int64_t lo = (n_.history.empty() ? t0_ : n_.history.front()) - seconds_ns(c_.lidar_window_s) - tol;
+    for (const auto& b : r_.backwards)
+      if ((b.previous_ns >= lo && b.previous_ns <= t0_ + tol) || (b.stamp_ns >= lo && b.stamp_ns <= t0_ + tol))
+        return b.topic + " stamp " + std::to_string(b.stamp_ns) + " after " + std::to_string(b.previous_ns);
+    return "";
+  }
+  std::string cameras() const {
+    for (int i = 0; i < Topics::kCameras; ++i)
+      if (last_at_or_before(r_.camera[i].stamps, t0_) < 0) return std::string("no frame yet on ") + Topics::camera_compressed[i];
+    return "";
+  }
+  std::string sensors() const {
+    const int64_t tol = seconds_ns(c_.sensor_tolerance_s);
+    for (size_t k = 0; k < n_.history.size(); ++k) {
+      const int64_t t = n_.history[k];
+      for (int i = 0; i < Topics::kImus; ++i)
+        if (!within(r_.imu[i].stamps, t, tol)) return gap(Topics::imu[i], "history tick", t);
+      if (!within(r_.odom.stamps, t, tol)) return gap(Topics::odom, "history tick", t);
+    }
+    const int64_t age = tick_ns(c_) + tol;
+    for (int i = 0; i < Topics::kImus; ++i)
+      if (!recent(r_.imu[i].stamps, age)) return gap(Topics::imu[i], "t0", t0_);
+    if (!recent(r_.odom.stamps, age)) return gap(Topics::odom, "t0", t0_);
+    if (!recent(r_.joints.stamps, age)) return gap(Topics::joints, "t0", t0_);
+    return "";
+  }
+
+ private:
+  // A sample within `age` before t0, or within tolerance around it.
+  bool recent(const std::vector<int64_t>& stamps, int64_t age) const {
+    const int64_t i = last_at_or_before(stamps, t0_);
+    return (i >= 0 && t0_ - stamps[i] <= age) || within(stamps, t0_, seconds_ns(c_.sensor_tolerance_s));
+  }
+  std::string gap(const char* topic, const char* what, int64_t t) const {
+    if (t == t0_)
+      return std::string("no ") + topic + " sample at most " + std::to_string((tick_ns(c_) + seconds_ns(c_.sensor_tolerance_s)) / 1000000) +
+             " ms before t0";
+    return std::string("no ") + topic + " sample within " + std::to_string(seconds_ns(c_.sensor_tolerance_s) / 1000000) +
+           " ms of the " + what + " t0 - " + std::to_string((t0_ - t) / 1000000) + " ms";
+  }
+
+  const Recording& r_;
+  const DataConfig& c_;
+  int64_t t0_;
+  Needs n_;
+};
+
+}  // namespace
+
+Discard decide_live(const Recording& r, const DataConfig& config, int64_t t0, std::string* detail) {
+  const LiveRules rules(r, config, t0);
+  std::string why;
+  Discard reason = Discard::Kept;
+  if (!r.calibration_problem.empty()) {
+    why = r.calibration_problem;
+    reason = Discard::Calibration;
+  } else if (!(why = rules.backwards()).empty()) {
+    reason = Discard::TimeBackwards;
+  } else if (!(why = rules.cameras()).empty()) {
+    reason = Discard::Camera;
+  } else if (!(why = rules.sensors()).empty()) {
+    reason = Discard::SensorGap;
+  }
+  if (detail) *detail = reason == Discard::Kept ? "" : std::string(discard_name(reason)) + ": " + why;
+  return reason;
+}
+
 std::vector<TickDecision> sync_ticks(const Recording& r, const DataConfig& config) {
   std::vector<TickDecision> out;
   if (r.command.stamps.empty()) return out;

@@ -52,6 +52,21 @@ struct TickDecision {
 // The decisions for every command tick of `r`, in stamp order.
 std::vector<TickDecision> sync_ticks(const Recording& r, const DataConfig& config);
 
+// Live, where t0 is now and nothing after it has arrived: the rules that
+// the past decides, in the same order, with `detail` (optional) set to a
+// one-line reason naming the stream and the tick:
+//   1 calibration     as above
+//   3 time_backwards  over [t0 - history - lidar window - tolerance, t0 + tolerance]
+//   5 camera          a frame at or before t0 in each view; its age is stream
+//                     health (SPEC §10 masks a stale view instead)
+//   7 sensor_gap      history ticks as above (odom + 3 IMUs); at t0 itself the
+//                     sample there is usually still in flight, so the newest
+//                     odom, IMU and joint samples at or before t0 may be one
+//                     control tick + sensor_tolerance old
+// Not 2 and 4 (the command stream is the runtime's own output), not 6 (lidar
+// health: SPEC §10 masks the BEV), nor the chunk's needs (the future).
+Discard decide_live(const Recording& r, const DataConfig& config, int64_t t0, std::string* detail = nullptr);
+
 // Index of the sample of `stamps` nearest to t (stamps ascending, non-empty), or -1 if empty.
 int64_t nearest(const std::vector<int64_t>& stamps, int64_t t);
 // Index of the last stamp <= t, or -1.

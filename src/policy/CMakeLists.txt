@@ -14,12 +14,13 @@ sensvla_library(sensvla_policy TORCH
 sensvla_torch_free(ablation.cpp)
 
 # From the dataset pipeline to the model: batch_input (a collated
-# data::Batch as ModelInput, for the trainer and the evaluator) and
+# data::Batch as ModelInput, for the trainer and the evaluator),
 # observation (a data::Sample as an Observation with the checkpoint/data
-# agreement checks, for evaluation, `viz` and the runtime). Needs
-# sensvla_data, so not in the model-only build.
+# agreement checks, for evaluation, `viz` and the runtime) and
+# live_observation (the runtime's observation from a data::LiveRecording).
+# Needs sensvla_data, so not in the model-only build.
 if(TARGET sensvla_data)
-  sensvla_library(sensvla_policy_data TORCH SOURCES batch_input.cpp observation.cpp
+  sensvla_library(sensvla_policy_data TORCH SOURCES batch_input.cpp live_observation.cpp observation.cpp
                   DEPS sensvla_policy sensvla_data sensvla_text)
-  sensvla_torch_free(observation.cpp)
+  sensvla_torch_free(live_observation.cpp observation.cpp)
 endif()

@@ -8,6 +8,9 @@ if(NOT SENSVLA_MODEL_ONLY)
   sensvla_warnings(sensvla_data_fixtures)
   sensvla_test(test_data SOURCES test_sync.cpp test_assembly.cpp test_pipeline.cpp
     DEPS sensvla_data sensvla_data_fixtures LABELS unit)
+  # Live recordings against the file path on a simulated sequence.
+  sensvla_test(test_data_live SOURCES test_live_recording.cpp DEPS sensvla_data sensvla_data_fixtures sensvla_sim
+    LABELS unit)
   sensvla_test(test_data_loader TORCH SOURCES test_loader.cpp DEPS sensvla_data sensvla_data_fixtures LABELS unit)
   # Runs the sensvla binary.
   sensvla_test(test_data_cli SOURCES test_index_cli.cpp DEPS sensvla_data sensvla_data_fixtures LABELS unit)
