@@ -1,5 +1,11 @@
-// Flow-matching targets, loss and the fixed-step ODE solvers.
+// Flow-matching targets, loss, the fixed-step ODE solvers and the guided
+// (real-time chunking) velocity field.
 #include "policy/flow.h"
+
+#include <c10/core/InferenceMode.h>
+#include <torch/autograd.h>
+
+#include <cmath>
 
 #include "core/error.h"
 
@@ -73,6 +79,51 @@ torch::Tensor integrate(const VelocityField& v, const torch::Tensor& noise, Solv
     }
   }
   return x;
+}
+
+torch::Tensor guidance_weights(int64_t steps, int64_t frozen, int64_t soft) {
+  TORCH_CHECK(steps > 0 && frozen >= 0 && soft >= 0, "guidance weights: steps ", steps, ", frozen ", frozen, ", soft ",
+              soft, ": expected steps > 0 and the others >= 0");
+  std::vector<float> w(static_cast<size_t>(steps), 0.0f);
+  for (int64_t i = 0; i < steps; ++i) {
+    if (i < frozen) {
+      w[static_cast<size_t>(i)] = 1.0f;
+    } else if (i < frozen + soft) {
+      const double c = static_cast<double>(frozen + soft - i) / static_cast<double>(soft + 1);
+      w[static_cast<size_t>(i)] = static_cast<float>(c * std::expm1(c) / std::expm1(1.0));
+    }
+  }
+  return torch::tensor(w, torch::kFloat32);
+}
+
+VelocityField guided_field(const VelocityField& v, const FlowGuidance& guidance) {
+  TORCH_CHECK(guidance.target.dim() == 3 && guidance.weights.dim() == 1 &&
+                  guidance.weights.size(0) == guidance.target.size(1),
+              "guided solve: target ", guidance.target.sizes(), " must be [B, A, D] and weights ",
+              guidance.weights.sizes(), " [A]");
+  TORCH_CHECK(std::isfinite(guidance.beta) && guidance.beta > 0, "guided solve: beta ", guidance.beta,
+              ", expected a finite value > 0");
+  return [v, guidance](const torch::Tensor& x, const torch::Tensor& t) {
+    TORCH_CHECK(!c10::InferenceMode::is_enabled(), "guided solve: needs autograd, called under InferenceMode");
+    TORCH_CHECK(x.sizes() == guidance.target.sizes(), "guided solve: x ", x.sizes(), " and target ",
+                guidance.target.sizes(), " differ");
+    torch::AutoGradMode grad_on(true);
+    auto xg = x.detach().requires_grad_(true);
+    auto tt = t.to(x.options()).view({-1, 1, 1});  // [B, 1, 1]
+    auto vel = v(xg, t);
+    auto x0 = xg - tt * vel;  // the denoised estimate
+    auto w = guidance.weights.to(x.options()).view({1, -1, 1});
+    auto error = (w * (guidance.target.to(x.options()) - x0)).detach();
+    auto vjp = torch::autograd::grad({x0}, {xg}, {error})[0];
+    // (t² + (1 − t)²) / (t(1 − t)); t(1 − t) = 0 gives +inf, clipped to β.
+    auto scale = ((tt * tt + (1 - tt) * (1 - tt)) / (tt * (1 - tt))).clamp_max(guidance.beta);
+    return (vel - scale * vjp).detach();
+  };
+}
+
+torch::Tensor integrate_guided(const VelocityField& v, const torch::Tensor& noise, Solver solver, int64_t steps,
+                               const FlowGuidance& guidance) {
+  return integrate(guided_field(v, guidance), noise, solver, steps);
 }
 
 }  // namespace sensvla::policy

@@ -187,6 +187,21 @@ torch::Tensor PolicyModelImpl::sample(const ModelInput& input, const torch::Tens
   return solve(context, noise);
 }
 
+torch::Tensor PolicyModelImpl::solve(const ExpertContext& context, const torch::Tensor& noise,
+                                     const FlowGuidance& guidance) {
+  auto cache = expert->prepare(context);
+  auto field = [&](const torch::Tensor& x, const torch::Tensor& t) { return expert->forward(x, t, cache); };
+  return integrate_guided(field, noise.to(device(), torch::kFloat32), parse_solver(config.flow.solver),
+                          config.flow.steps, guidance);
+}
+
+torch::Tensor PolicyModelImpl::sample(const ModelInput& input, const torch::Tensor& noise,
+                                      const FlowGuidance& guidance, StageTimes* timers) {
+  auto context = encode(input, timers);
+  StageScope scope(timers, "expert", device());
+  return solve(context, noise, guidance);
+}
+
 torch::Tensor PolicyModelImpl::loss(const ModelInput& input, const torch::Tensor& actions,
                                     std::optional<at::Generator> generator) {
   return loss(input, make_flow_targets(actions.to(device(), torch::kFloat32), config.flow.beta_a, config.flow.beta_b,

@@ -91,6 +91,11 @@ struct PolicyModelImpl : torch::nn::Module {
   // the configured solver; keys/values prepared once ("expert" stage).
   torch::Tensor sample(const ModelInput& input, const torch::Tensor& noise, StageTimes* timers = nullptr);
   torch::Tensor solve(const ExpertContext& context, const torch::Tensor& noise);
+  // The same with real-time chunking's guidance (flow.h: guided_field):
+  // differentiates the expert, so call it under NoGradGuard, not InferenceMode.
+  torch::Tensor sample(const ModelInput& input, const torch::Tensor& noise, const FlowGuidance& guidance,
+                       StageTimes* timers = nullptr);
+  torch::Tensor solve(const ExpertContext& context, const torch::Tensor& noise, const FlowGuidance& guidance);
 
   // Parameters stored in the policy's weights file (everything except the
   // frozen VLM base and the frozen BEV encoder), by registered name.

@@ -6,8 +6,10 @@
 #include <c10/core/InferenceMode.h>
 #include <torch/cuda.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "core/device.h"
 #include "core/error.h"
@@ -91,13 +93,49 @@ ModelInput Policy::Impl::inputs(const Observation& obs, StageTimes& timers) {
   return in;
 }
 
-ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation) {
+FlowGuidance Policy::Impl::flow_guidance(const Guidance& g) const {
+  const int64_t a = state.config.data.chunk_length;
+  if (g.prefix_steps < 0 || g.prefix_steps > a)
+    throw_bad_input("guidance.prefix_steps: " + std::to_string(g.prefix_steps) + ", expected 0.." + std::to_string(a));
+  if (g.soft_steps < 0) throw_bad_input("guidance.soft_steps: " + std::to_string(g.soft_steps) + ", expected >= 0");
+  if (!std::isfinite(g.beta) || g.beta <= 0)
+    throw_bad_input("guidance.beta: " + std::to_string(g.beta) + ", expected a finite value > 0");
+  const size_t lo = static_cast<size_t>(g.prefix_steps) * kActionDim;
+  const size_t hi = static_cast<size_t>(g.prefix_steps + g.soft_steps) * kActionDim;
+  if (g.prefix.size() % kActionDim != 0 || g.prefix.size() < lo || g.prefix.size() > hi) {
+    throw_bad_input("guidance.prefix: " + std::to_string(g.prefix.size()) + " floats, expected prefix_steps x 6 = " +
+                    std::to_string(lo) + " (up to " + std::to_string(hi) + " with the soft steps' targets)");
+  }
+  for (size_t i = 0; i < g.prefix.size(); ++i)
+    if (!std::isfinite(g.prefix[i])) throw_bad_input("guidance.prefix[" + std::to_string(i) + "]: not finite");
+  // The output's de-normalisation, inverted; rows past the given ones hold the last.
+  const auto rows = static_cast<int64_t>(g.prefix.size() / kActionDim);
+  std::vector<float> z(g.prefix);
+  normalize(state.stats.action, z.data(), rows);
+  auto target = torch::zeros({1, a, kActionDim}, torch::kFloat32);
+  auto given = torch::from_blob(z.data(), {rows, kActionDim}, torch::kFloat32);
+  const int64_t reach = std::min<int64_t>(a, g.prefix_steps + g.soft_steps);
+  target[0].narrow(0, 0, rows).copy_(given);
+  if (reach > rows) target[0].narrow(0, rows, reach - rows).copy_(given[rows - 1].expand({reach - rows, kActionDim}));
+  return {target.to(device), guidance_weights(a, g.prefix_steps, g.soft_steps).to(device), g.beta};
+}
+
+ActionChunk Policy::Impl::act(const Observation& obs, const Ablation& ablation, const Guidance* guidance) {
   std::lock_guard<std::mutex> lock(mutex);
-  c10::InferenceMode inference;
+  // The guided solve takes a vector-Jacobian product of the expert, which
+  // InferenceMode rules out; the unguided path keeps it.
+  std::optional<c10::InferenceMode> inference;
+  std::optional<torch::NoGradGuard> no_grad;
+  if (guidance)
+    no_grad.emplace();
+  else
+    inference.emplace();
+  std::optional<FlowGuidance> flow;
+  if (guidance) flow = flow_guidance(*guidance);  // validated before any work
   StageTimes timers;
   ModelInput in = inputs(obs, timers);
   apply_ablation(in, ablation, model->vlm->config);
-  auto z = model->sample(in, noise, &timers);  // [1, A, 6]
+  auto z = flow ? model->sample(in, noise, *flow, &timers) : model->sample(in, noise, &timers);  // [1, A, 6]
   ActionChunk chunk;
   {
     auto scope = timers.scope("postprocess");
@@ -135,6 +173,10 @@ Policy::~Policy() = default;
 ActionChunk Policy::act(const Observation& observation) { return impl_->act(observation, Ablation{}); }
 ActionChunk Policy::act(const Observation& observation, const Ablation& ablation) {
   return impl_->act(observation, ablation);
+}
+ActionChunk Policy::act(const Observation& observation, const Ablation& ablation, const Guidance& guidance) {
+  if (guidance.prefix_steps == 0) return impl_->act(observation, ablation);
+  return impl_->act(observation, ablation, &guidance);
 }
 const Config& Policy::config() const { return impl_->state.config; }
 const NormStats& Policy::stats() const { return impl_->state.stats; }

@@ -10,6 +10,15 @@
 // a fixed noise draw (flow.noise_seed, drawn once at load, so act is a
 // deterministic function of the observation); the chunk is de-normalised.
 //
+// act(obs, ablation, guidance): real-time chunking's guided solve (flow.h),
+// for a runtime that switches to every new chunk at once: the chunk's
+// first prefix_steps steps are inpainted toward what the current plan
+// executes while this one is computed, the following soft_steps decay
+// toward its continuation, the rest is free. The prefix is normalised
+// with the checkpoint's action statistics, the solve starts from the same
+// noise as act(), and each expert evaluation adds one backward through the
+// expert (docs/benchmarks.md gives the cost).
+//
 // Threading: one caller at a time is the contract; calls from several
 // threads are serialised by a mutex, never interleaved. Working tensors
 // are recreated per call with the same shapes, so the allocator's pools
@@ -51,6 +60,28 @@ struct ActionChunk {
   float at(int64_t step, int component) const { return values[static_cast<size_t>(step * kActionDim + component)]; }
 };
 
+// prefix_steps == 0: the unguided act(), bit for bit (the other fields are
+// not read). Otherwise `prefix` holds n rows of 6 with prefix_steps <= n <=
+// prefix_steps + soft_steps: the frozen steps' targets, then optionally the
+// plan's continuation as the soft steps' targets; soft steps past the given
+// rows target the last row (the plan held: the runtime's request carries
+// only the frozen steps). Anything else, a non-finite value, prefix_steps
+// past the chunk or beta <= 0 is BadInput naming the field.
+struct Guidance {
+  int prefix_steps = 0;  // d = ceil(latency / step time): steps executed before the chunk arrives
+  // 2 steps (400 ms): the paper's soft region covers the whole overlap with
+  // the previous chunk, but our target past the frozen steps is usually the
+  // held plan, which a short region keeps from steering the chunk's later
+  // steps; the weights are 0.37 and 0.08 (flow.h).
+  int soft_steps = 2;
+  std::vector<float> prefix;  // [n, 6] physical units, SPEC §1 order; row k is the action for t0 + k·S
+  // The paper's clip, β = 5. On the tiny random model (10 midpoint steps)
+  // it leaves the frozen steps 0.09 z from the prefix (5.0 z unguided);
+  // β = 20 gives 0.013 z, β = 200 overshoots to 0.38 z: the clip is what
+  // keeps the solve stable where the unclipped weight diverges (t -> 0, 1).
+  double beta = 5.0;
+};
+
 class Policy {
  public:
   // device: "cpu", "cuda" or "cuda:N". BadInput for an unusable directory.
@@ -62,6 +93,8 @@ class Policy {
   ActionChunk act(const Observation& observation);
   // The same with a modality mask (the robustness ablations).
   ActionChunk act(const Observation& observation, const Ablation& ablation);
+  // The same with real-time chunking's guidance (see Guidance).
+  ActionChunk act(const Observation& observation, const Ablation& ablation, const Guidance& guidance);
 
   const Config& config() const;
   const NormStats& stats() const;

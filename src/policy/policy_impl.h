@@ -28,7 +28,11 @@ struct Policy::Impl {
   // The observation as model inputs (validated, normalised, on device);
   // times itself as "preprocess".
   ModelInput inputs(const Observation& obs, StageTimes& timers);
-  ActionChunk act(const Observation& obs, const Ablation& ablation);
+  // guidance == nullptr: unguided (under InferenceMode); otherwise the
+  // guided solve (under NoGradGuard: it differentiates the expert).
+  ActionChunk act(const Observation& obs, const Ablation& ablation, const Guidance* guidance = nullptr);
+  // The validated guidance as z-space target [1, A, 6] and weights [A] on `device`.
+  FlowGuidance flow_guidance(const Guidance& guidance) const;
 };
 
 }  // namespace sensvla::policy
