@@ -10,6 +10,7 @@ set(SENSVLA_SIM_SOURCES
   scene.cpp
   camera.cpp
   sensors.cpp
+  session.cpp
   simulator.cpp
   tunnel.cpp
   world.cpp

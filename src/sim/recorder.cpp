@@ -8,7 +8,7 @@ struct TopicInfo {
   const char* name;
   const char* type;
 };
-constexpr TopicInfo kTopics[kTopicCount] = {
+constexpr TopicInfo kTopics[kTopicCount + 1] = {
     {"/sensors/lidar_front/points", "sensor_msgs/msg/PointCloud2"},
     {"/sensors/lidar_rear/points", "sensor_msgs/msg/PointCloud2"},
     {"/sensors/camera_front/image/compressed", "sensor_msgs/msg/CompressedImage"},
@@ -24,6 +24,7 @@ constexpr TopicInfo kTopics[kTopicCount] = {
     {"/tf_static", "tf2_msgs/msg/TFMessage"},
     {"/task/prompt", "std_msgs/msg/String"},
     {"/ground_truth/bev", "sensor_msgs/msg/Image"},
+    {"/ground_truth/events", "std_msgs/msg/String"},  // kEvents
 };
 
 }  // namespace
@@ -31,8 +32,11 @@ constexpr TopicInfo kTopics[kTopicCount] = {
 const char* topic_name(int topic) { return kTopics[topic].name; }
 const char* topic_type(int topic) { return kTopics[topic].type; }
 
-Recorder::Recorder(const std::string& path, io::WriterOptions options) : writer_(path, options) {
-  for (int t = 0; t < kTopicCount; ++t) channels_[t] = io::add_ros2_channel(writer_, kTopics[t].name, kTopics[t].type);
+Recorder::Recorder(const std::string& path, io::WriterOptions options, bool events) {
+  if (path.empty()) return;
+  writer_ = std::make_unique<io::McapWriter>(path, options);
+  for (int t = 0; t < kTopicCount + (events ? 1 : 0); ++t)
+    channels_[t] = io::add_ros2_channel(*writer_, kTopics[t].name, kTopics[t].type);
 }
 
 void Recorder::flush(uint64_t up_to_ns) {
@@ -40,18 +44,18 @@ void Recorder::flush(uint64_t up_to_ns) {
     auto node = queue_.extract(queue_.begin());
     const uint64_t log_ns = std::get<0>(node.key());
     const Pending& p = node.mapped();
-    writer_.write_message(channels_[p.topic], log_ns, log_ns, p.data.data(), p.data.size());
+    if (writer_) writer_->write_message(channels_[p.topic], log_ns, log_ns, p.data->data(), p.data->size());
     ++written_;
   }
 }
 
 void Recorder::write_metadata(const std::string& name, const std::map<std::string, std::string>& values) {
-  writer_.write_metadata({name, io::StringMap(values.begin(), values.end())});
+  if (writer_) writer_->write_metadata({name, io::StringMap(values.begin(), values.end())});
 }
 
 void Recorder::close() {
   flush(UINT64_MAX);
-  writer_.close();
+  if (writer_) writer_->close();
 }
 
 }  // namespace sensvla::sim
