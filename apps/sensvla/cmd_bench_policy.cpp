@@ -1,4 +1,4 @@
-// `sensvla bench policy --config NAME [--device cpu|cuda] [--json]`: Policy::act
+// `sensvla bench policy --config NAME [--device cpu|cuda] [--guided D] [--json]`: Policy::act
 // latency per stage and end to end on a random-weight checkpoint of the
 // config (bench/harness/policy_bench.h says what is measured and against what).
 #include <CLI/CLI.hpp>
@@ -29,6 +29,7 @@ void setup(CLI::App& bench) {
   cmd->add_option("--image-size", o.image_size, "side of both square views in pixels (default 384)");
   cmd->add_option("--points", o.points, "points in the fused cloud (default 60000)");
   cmd->add_option("--tokenizer", o.tokenizer, "tokenizer.json for the random VLM (default: third_party copy)");
+  cmd->add_option("--guided", o.guided, "also time the guided (RTC) act with this many frozen steps (default 0: off)");
   cmd->add_flag("--json", a->json, "print one JSON document on stdout");
   cmd->callback([a] {
     (void)parse_device(a->options.device);  // refused before any work

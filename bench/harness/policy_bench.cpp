@@ -93,6 +93,17 @@ Observation bench_observation(const Config& config, const PolicyBenchOptions& op
   return obs;
 }
 
+// The guidance a runtime would send one step after `plan` was computed:
+// the plan's steps 1 .. frozen as the frozen prefix.
+Guidance bench_guidance(const ActionChunk& plan, int frozen) {
+  if (frozen >= plan.steps)
+    throw_bad_input("bench policy: --guided must be below the chunk length " + std::to_string(plan.steps));
+  Guidance g;
+  g.prefix_steps = frozen;
+  g.prefix.assign(plan.values.begin() + kActionDim, plan.values.begin() + (1 + frozen) * kActionDim);
+  return g;
+}
+
 void sync(const torch::Device& d) {
   if (d.is_cuda()) torch::cuda::synchronize();
 }
@@ -164,6 +175,7 @@ Policy make_policy(const PolicyBenchOptions& options, const ScratchDir& scratch,
 PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options) {
   if (options.repeats < 1 || options.warmup < 0) throw_bad_input("bench policy: --repeats must be >= 1 and --warmup >= 0");
   if (options.image_size < 32) throw_bad_input("bench policy: --image-size must be >= 32");
+  if (options.guided < 0) throw_bad_input("bench policy: --guided must be >= 0");
   ScratchDir scratch;
   Stopwatch setup;
   Config config;
@@ -180,9 +192,14 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options) {
   auto& impl = policy.impl();
 
   Progress progress("bench policy", options.warmup + options.repeats, ProgressOptions{"act", options.quiet});
-  for (int i = 0; i < options.warmup; ++i, progress.advance()) policy.act(obs);
+  Guidance guidance;
+  if (options.guided > 0) guidance = bench_guidance(policy.act(obs), options.guided);
+  for (int i = 0; i < options.warmup; ++i, progress.advance()) {
+    policy.act(obs);
+    if (options.guided > 0) policy.act(obs, Ablation{}, guidance);
+  }
   const int64_t rss_after_warmup = rss_kb();
-  std::vector<double> act_ms, vit_ms, uncached_ms;
+  std::vector<double> act_ms, vit_ms, uncached_ms, guided_act_ms, guided_expert_ms;
   std::vector<std::pair<std::string, std::vector<double>>> stages;
   for (int i = 0; i < options.repeats; ++i, progress.advance()) {
     Stopwatch w;
@@ -192,6 +209,13 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options) {
       auto it = std::find_if(stages.begin(), stages.end(), [&](const auto& s) { return s.first == name; });
       if (it == stages.end()) it = stages.insert(stages.end(), {name, {}});
       it->second.push_back(ms);
+    }
+    if (options.guided > 0) {
+      Stopwatch g;
+      policy.act(obs, Ablation{}, guidance);
+      guided_act_ms.push_back(g.millis());
+      for (const auto& [name, ms] : policy.last_stage_ms())
+        if (name == "expert") guided_expert_ms.push_back(ms);
     }
     auto parts = time_parts(impl, obs);
     vit_ms.push_back(parts.vit_ms);
@@ -214,6 +238,11 @@ PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options) {
   r.act_ms_p90 = bench::percentile(act_ms, 0.9);
   r.act_ms_min = *std::min_element(act_ms.begin(), act_ms.end());
   r.solve_uncached_ms_median = bench::median(uncached_ms);
+  if (options.guided > 0) {
+    r.guided_prefix_steps = guidance.prefix_steps;
+    r.guided_act_ms_median = bench::median(guided_act_ms);
+    r.guided_expert_ms_median = bench::median(guided_expert_ms);
+  }
   {
     c10::InferenceMode inference;
     StageTimes ignore;
@@ -249,6 +278,13 @@ std::string policy_bench_json(const PolicyBenchResult& result) {
                         {"speedup", expert > 0 ? result.solve_uncached_ms_median / expert : 0.0}}},
                       {"rss_growth_kb", result.rss_growth_kb},
                       {"setup_s", result.setup_s}};
+  if (result.guided_prefix_steps > 0) {
+    j["guided"] = {{"what", "act() with real-time chunking's guided solve (one VJP per expert evaluation)"},
+                   {"prefix_steps", result.guided_prefix_steps},
+                   {"act_ms_median", result.guided_act_ms_median},
+                   {"expert_ms_median", result.guided_expert_ms_median},
+                   {"expert_ratio", expert > 0 ? result.guided_expert_ms_median / expert : 0.0}};
+  }
   return j.dump(2);
 }
 
@@ -269,6 +305,12 @@ std::string policy_bench_text(const PolicyBenchResult& result) {
   std::snprintf(line, sizeof line, "  reference: uncached solve %.3f ms, cached is %.2fx faster\n",
                 result.solve_uncached_ms_median, expert > 0 ? result.solve_uncached_ms_median / expert : 0.0);
   s += line;
+  if (result.guided_prefix_steps > 0) {
+    std::snprintf(line, sizeof line, "  guided (%d frozen steps): act %.3f ms, expert %.3f ms = %.2fx the unguided\n",
+                  result.guided_prefix_steps, result.guided_act_ms_median, result.guided_expert_ms_median,
+                  expert > 0 ? result.guided_expert_ms_median / expert : 0.0);
+    s += line;
+  }
   std::snprintf(line, sizeof line, "  RSS growth over the timed calls: %lld kB\n",
                 static_cast<long long>(result.rss_growth_kb));
   return s + line;

@@ -12,6 +12,12 @@
 // act; `vit` is measured by running the vision tower alone on the same
 // pixels right after, and `decoder` is median(vlm) − median(vit). Reference in the same run: the expert solve
 // recomputing the cross-attention keys/values at every evaluation.
+//
+// `guided` > 0: also times act() with real-time chunking's guidance
+// (policy.h Guidance, defaults: 2 soft steps, β = 5) from a prefix of
+// `guided` frozen steps taken from the unguided chunk (its steps 1.., the
+// plan one step on), interleaved with the unguided calls so both see the
+// same machine load.
 #pragma once
 
 #include <cstdint>
@@ -31,6 +37,7 @@ struct PolicyBenchOptions {
   int64_t points = 60000;
   std::string tokenizer;  // tokenizer.json; default: the copy in third_party
   bool quiet = false;     // no progress bar
+  int guided = 0;         // frozen prefix steps of the guided act() timed beside; 0 = not timed
 };
 
 struct PolicyBenchResult {
@@ -41,6 +48,8 @@ struct PolicyBenchResult {
   double solve_uncached_ms_median = 0;  // reference: keys/values recomputed per evaluation
   double setup_s = 0;                   // writing + loading the random checkpoint
   int64_t rss_growth_kb = 0;            // VmRSS after the last act minus after the warm-up
+  int guided_prefix_steps = 0;          // 0: the guided act() was not timed
+  double guided_act_ms_median = 0, guided_expert_ms_median = 0;
 };
 
 PolicyBenchResult run_policy_bench(const PolicyBenchOptions& options);

@@ -1,5 +1,5 @@
 // bench_policy [--config NAME] [--device cpu|cuda] [--model M] [--repeats N]
-// [--json]: the same benchmark as `sensvla bench policy`, as a standalone
+// [--guided D] [--json]: the same benchmark as `sensvla bench policy`, as a standalone
 // binary for model-only builds (the GPU machine has no `sensvla` CLI).
 #include <cstdio>
 #include <cstring>
@@ -32,12 +32,14 @@ int main(int argc, char** argv) {
         o.image_size = std::stoll(value());
       else if (a == "--points")
         o.points = std::stoll(value());
+      else if (a == "--guided")
+        o.guided = std::stoi(value());
       else if (a == "--json")
         json = true;
       else if (a == "--help") {
         std::printf(
             "bench_policy [--config NAME] [--device cpu|cuda] [--model sensvla|baseline] [--repeats N] "
-            "[--warmup N] [--image-size PX] [--points N] [--json]\n");
+            "[--warmup N] [--image-size PX] [--points N] [--guided D] [--json]\n");
         return 0;
       } else {
         sensvla::throw_bad_input("unknown argument '" + a + "'");
