@@ -2,7 +2,7 @@
 # (python/sensvla/). Built only with SENSVLA_PYTHON_MODULE, in a build whose
 # libraries are position-independent: build/python, the sub-build that
 # cmake/PythonPackage.cmake adds to the main build, or scikit-build-core's
-# build-py/ for `pip install .`. It uses the pybind11 that ships inside the
+# build/wheel/ for `pip install .`. It uses the pybind11 that ships inside the
 # torch wheel and links libtorch_python, so torch.Tensor crosses the boundary
 # through torch's own casters (no copy) and one LibTorch is loaded: the one
 # `import torch` loaded first (python/sensvla/__init__.py imports it before
@@ -17,6 +17,7 @@ Python3_add_library(sensvla_native MODULE WITH_SOABI
   data_bindings.cpp
   io_bindings.cpp
   sim_bindings.cpp
+  env_bindings.cpp
   testing.cpp)
 set_target_properties(sensvla_native PROPERTIES
   OUTPUT_NAME _native

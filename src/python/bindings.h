@@ -22,7 +22,8 @@ void register_errors(py::module_& m);
 void bind_policy(py::module_& m);   // Policy.load / act / act_batch
 void bind_data(py::module_& m);     // Dataset over indexed recordings, the C++ Loader for tests
 void bind_io(py::module_& m);       // read_mcap
-void bind_sim(py::module_& m);      // the simulator session behind WheelLoaderEnv
+void bind_sim(py::module_& m);      // simulate(): a dataset directory
+void bind_env(py::module_& m);      // the simulator session behind WheelLoaderEnv
 void bind_testing(py::module_& m);  // fixtures the pytest suite compares against
 
 // A numpy array of `dtype` with exactly `shape` (-1: any size), C-contiguous;

@@ -11,5 +11,6 @@ PYBIND11_MODULE(_native, m) {
   sp::bind_data(m);
   sp::bind_io(m);
   sp::bind_sim(m);
+  sp::bind_env(m);
   sp::bind_testing(m);
 }

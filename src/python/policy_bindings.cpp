@@ -10,6 +10,7 @@
 // leading B axis (points: a list of B [N_b, 5] arrays, prompt: a list of B
 // strings or one string) and calls act once per row: the Policy API is
 // single-observation, so the batch is a convenience, not a batched forward.
+#include <chrono>
 #include <cstring>
 
 #include "core/error.h"
@@ -21,6 +22,10 @@ namespace {
 
 using policy::Observation;
 using policy::Policy;
+
+// Wall ms of the last Policy::act inside act() (the benchmark's C++ side of
+// the same call; the rest of the Python call is the binding's overhead).
+thread_local double last_act_ms = 0;
 
 py::object item(const py::dict& d, const char* key, bool required = true) {
   if (!d.contains(key)) {
@@ -77,7 +82,9 @@ py::array_t<float> act(Policy& p, const py::dict& d, bool no_cam, bool no_bev, b
   policy::ActionChunk c;
   {
     py::gil_scoped_release release;
+    const auto start = std::chrono::steady_clock::now();
     c = p.act(o, policy::Ablation{no_cam, no_bev, no_state_hist});
+    last_act_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   }
   return chunk_array(c);
 }
@@ -126,6 +133,7 @@ void bind_policy(py::module_& m) {
       .def_property_readonly("uses_lidar", &Policy::uses_lidar)
       .def_property_readonly("history_length", [](const Policy& p) { return p.config().data.history_length; })
       .def("last_stage_ms", &Policy::last_stage_ms);
+  m.def("last_act_ms", [] { return last_act_ms; });
 }
 
 }  // namespace sensvla::python

@@ -1,7 +1,6 @@
 // sensvla.sim's native half: simulate() writes a dataset directory as
 // `sensvla simulate` does (sim/simulator.h, one MCAP per sequence). The
-// Gymnasium environment's stepping session (sim/session.h) is bound here
-// once it is part of the simulator library.
+// Gymnasium environment's session is env_bindings.cpp.
 #include "sim/presets.h"
 #include "sim/simulator.h"
 #include "python/bindings.h"

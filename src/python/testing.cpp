@@ -6,6 +6,7 @@
 // reference_act runs Policy::act on that C++ Observation directly, so the
 // Python path (dict -> checked arrays -> Observation) is tested bit for bit
 // against a call that never crossed the boundary.
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -119,6 +120,19 @@ py::dict observation_dict(const policy::Observation& o) {
   return d;
 }
 
+// Wall ms of each of `n` Policy::act calls on one C++ observation (the
+// baseline the Python call's overhead is measured against).
+std::vector<double> time_act(policy::Policy& p, uint64_t seed, int history, int64_t points, int n) {
+  policy::Observation o = make_observation(seed, history, points, true);
+  std::vector<double> ms;
+  for (int i = 0; i < n; ++i) {
+    auto start = std::chrono::steady_clock::now();
+    p.act(o);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  return ms;
+}
+
 }  // namespace
 
 void bind_testing(py::module_& root) {
@@ -142,6 +156,10 @@ void bind_testing(py::module_& root) {
   }, py::arg("policy"), py::arg("seed"), py::arg("history") = 10, py::arg("points") = 2000,
      py::arg("cameras") = true, py::arg("no_cam") = false, py::arg("no_bev") = false,
      py::arg("no_state_hist") = false);
+  m.def("time_act", [](policy::Policy& p, uint64_t seed, int history, int64_t points, int n) {
+    py::gil_scoped_release release;
+    return time_act(p, seed, history, points, n);
+  }, py::arg("policy"), py::arg("seed"), py::arg("history") = 10, py::arg("points") = 2000, py::arg("n") = 20);
 }
 
 }  // namespace sensvla::python
