@@ -27,7 +27,7 @@ option(SENSVLA_SIM_PGO "Build the simulator library with a profile from a short 
 option(SENSVLA_MODEL_ONLY "Build only the model targets (no I/O libraries)" OFF)
 # The Python package's extension module (src/python). Its build needs
 # position-independent libraries, so the main build makes it in a sub-build
-# (cmake/PythonPackage.cmake, build/python) and `pip install .` in its own.
+# (cmake/PythonPackage.cmake, build/python) and `pip install .` in build/wheel (pyproject.toml).
 option(SENSVLA_PYTHON_MODULE "Build the Python extension module sensvla._native" OFF)
 
 # Global so that every target compiles with identical flags and can share the
