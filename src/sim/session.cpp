@@ -500,7 +500,8 @@ void Session::Run::track_contact(int64_t ms) {
   truth_.min_clearance = std::min({truth_.min_clearance, clearance(rear), clearance(front)});
 }
 
-// Distance of one body's outline to the obstacles: underground the corridor
+// Distance of one body's outline to the obstacles, where it is below the
+// minimum so far (else anything not below it): underground the corridor
 // walls at points every 0.25 m along the outline, on the surface the boxes,
 // posts and rocks as the BEV layer draws them (rocks as discs of their radius).
 double Session::Run::clearance(const Quad& body) const {
@@ -521,8 +522,16 @@ double Session::Run::clearance(const Quad& body) const {
     }
     return best;
   }
+  // Objects whose bounding circle is further than the closest distance so
+  // far cannot lower the minimum: skipped, so a tick costs a few circles.
+  const Point2 mid{0.25 * (body[0][0] + body[1][0] + body[2][0] + body[3][0]),
+                   0.25 * (body[0][1] + body[1][1] + body[2][1] + body[3][1])};
+  const double reach = std::hypot(body[0][0] - mid[0], body[0][1] - mid[1]);  // a rectangle: every corner alike
+  auto far = [&](double x, double y, double r) {
+    return std::hypot(x - mid[0], y - mid[1]) - r - reach > std::min(best, truth_.min_clearance);
+  };
   for (const Box& box : w.boxes) {
-    if (!is_obstacle(box.material)) continue;
+    if (!is_obstacle(box.material) || far(box.centre.x, box.centre.y, std::hypot(box.half.x, box.half.y))) continue;
     const double c = std::cos(box.yaw), s = std::sin(box.yaw);
     Quad q;
     const double lx[4] = {-box.half.x, box.half.x, box.half.x, -box.half.x}, ly[4] = {-box.half.y, -box.half.y, box.half.y, box.half.y};
@@ -530,9 +539,10 @@ double Session::Run::clearance(const Quad& body) const {
     best = std::min(best, quad_distance(body, q));
   }
   for (const Cylinder& cy : w.cylinders)
-    if (is_obstacle(cy.material)) best = std::min(best, disc_distance({cy.x, cy.y}, cy.radius, body));
+    if (is_obstacle(cy.material) && !far(cy.x, cy.y, cy.radius)) best = std::min(best, disc_distance({cy.x, cy.y}, cy.radius, body));
   for (const Sphere& sp : w.spheres)
-    if (is_obstacle(sp.material)) best = std::min(best, disc_distance({sp.centre.x, sp.centre.y}, sp.radius, body));
+    if (is_obstacle(sp.material) && !far(sp.centre.x, sp.centre.y, sp.radius))
+      best = std::min(best, disc_distance({sp.centre.x, sp.centre.y}, sp.radius, body));
   return best;
 }
 

@@ -187,7 +187,7 @@ TEST(SimSession, ExternalForwardCommandMovesByVxTimesTime) {
 // (4) The expert's events come from the physics.
 TEST(SimSession, ExpertLoadingFillsAndDumpsOnTarget) {
   TempDir dir;
-  Session s(short_options("loading", 40), 0, SessionOptions{dir.file("l.mcap"), true});
+  Session s(short_options("loading", 30), 0, SessionOptions{dir.file("l.mcap"), true});  // first dump ends at 26.5 s
   std::vector<SimMessage> tapped = drain(s);
   s.finish();
   int fills = 0, dumps = 0;
