@@ -21,6 +21,7 @@
 //
 //   bench_data [--data DIR | --synthetic] [--sequences N] [--seconds S] [--keep]
 //              [--batches B] [--train-steps N] [--no-train] [--tokenizer FILE] [--json]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -30,12 +31,15 @@
 #include <unistd.h>
 #include <random>
 #include <string>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/timer.h"
+#include "data/assembler.h"
 #include "data/dataset.h"
+#include "data/live_recording.h"
 #include "data/loader.h"
 #include "io/image_codec.h"
 #include "io/mcap_reader.h"
@@ -218,6 +222,45 @@ double bare_read_per_sample(const data::Dataset& d, int samples) {
   return watch.seconds() / std::max(1, n);
 }
 
+// Live against file assembly (issue 31): one training sequence's messages
+// replayed in log-time order into a data::LiveRecording up to each kept
+// tick + 200 ms (pruned behind it), then the same ticks assembled from the
+// live store and from the file (no chunk cache: one covering read each).
+// Seconds per tick: {live, file}; the replay itself is not timed.
+std::pair<double, double> live_vs_file_per_tick(const data::Dataset& d, int ticks) {
+  const auto train = d.samples(data::Split::Train);
+  const int sequence = train.front().sequence;
+  const auto recording = d.recording(sequence);
+  std::vector<int64_t> kept;
+  for (const auto& s : train)
+    if (s.sequence == sequence) kept.push_back(s.t0);
+  std::sort(kept.begin(), kept.end());
+  std::vector<std::tuple<std::string, uint64_t, std::shared_ptr<const std::vector<uint8_t>>>> messages;
+  McapReader::open(recording->path)->read_messages({}, [&](const MessageView& m) {
+    messages.emplace_back(m.channel->topic, m.log_time, std::make_shared<const std::vector<uint8_t>>(m.data, m.data + m.size));
+  });
+  const DataConfig config = d.options().config;
+  data::LiveRecording live(recording->name, recording->task_group);
+  data::SampleAssembler from_live(live.shared_recording(), config, live.message_source());
+  data::SampleAssembler from_file(recording, config);
+  data::Sample sample;
+  double live_s = 0, file_s = 0;
+  size_t next = 0;
+  int n = 0;
+  for (size_t k = 0; k < kept.size() && n < ticks; k += std::max<size_t>(1, kept.size() / ticks), ++n) {
+    for (; next < messages.size() && std::get<1>(messages[next]) <= static_cast<uint64_t>(kept[k]) + 200'000'000; ++next)
+      live.add(std::get<0>(messages[next]), std::get<1>(messages[next]), std::get<2>(messages[next]));
+    live.prune(data::LiveRecording::horizon(config, kept[k]));
+    Stopwatch w;
+    from_live.assemble(kept[k], &sample, true, nullptr, false);
+    live_s += w.seconds();
+    w = Stopwatch();
+    from_file.assemble(kept[k], &sample, true, nullptr, false);
+    file_s += w.seconds();
+  }
+  return {live_s / std::max(1, n), file_s / std::max(1, n)};
+}
+
 struct Args {
   std::string dir;
   bool synthetic = false, keep = false, train = true, json = false;
@@ -341,6 +384,7 @@ int run(const Args& a, const std::string& dir, const std::string& scratch) {
     }
   }
   const double bare = bare_read_per_sample(built, 64);
+  const auto [live_tick, file_tick] = live_vs_file_per_tick(cached, 64);
 
   nlohmann::json j = {
       {"data", a.synthetic ? "synthetic demo-preset-shaped recordings" : a.dir.empty() ? "simulated demo preset" : dir},
@@ -354,6 +398,7 @@ int run(const Args& a, const std::string& dir, const std::string& scratch) {
       {"chunk_cache_bytes", cache_bytes},
       {"loader", loader},
       {"reference_bare_read_ms_per_sample", bare * 1e3},
+      {"assemble_ms_per_tick", {{"live", live_tick * 1e3}, {"file", file_tick * 1e3}}},
   };
   if (!a.json) {
     std::printf("dataset pipeline on %s: %zu sequences, %lld samples\n", j["data"].get<std::string>().c_str(), n_seq,
@@ -365,6 +410,8 @@ int run(const Args& a, const std::string& dir, const std::string& scratch) {
                 static_cast<unsigned long long>(cache_bytes >> 20));
     for (const auto& [label, r] : runs) print_loader(label.c_str(), r);
     std::printf("  reference, bare MCAP read + CDR decode of each sample's range: %.2f ms per sample\n", bare * 1e3);
+    std::printf("  assemble per tick, sensvla inputs without the chunk: live store %.2f ms, file (no chunk cache) %.2f ms\n",
+                live_tick * 1e3, file_tick * 1e3);
   }
   if (a.train) {
     const auto rates = bench::measure_tiny_training(dir, scratch, a.tokenizer, a.train_steps, 2);
