@@ -12,7 +12,7 @@ target_include_directories(sensvla PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Link every component library that exists.
 foreach(lib sensvla_core sensvla_text sensvla_io sensvla_viz sensvla_sim sensvla_data sensvla_vlm sensvla_lidar
             sensvla_lidar_pretrain sensvla_policy sensvla_policy_data sensvla_train sensvla_eval sensvla_eval_run sensvla_pipeline
-            sensvla_runtime sensvla_dds sensvla_bench_harness)
+            sensvla_runtime sensvla_dds sensvla_closed_loop sensvla_bench_harness)
   if(TARGET ${lib})
     target_link_libraries(sensvla PRIVATE ${lib})
   endif()

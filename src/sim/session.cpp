@@ -241,7 +241,8 @@ Session::Run::Run(const SimOptions& options, int index, const SessionOptions& se
       total_ms_(std::llround(options.duration_s * 1000)),
       scene_([&] {
         Rng rng(options.seed, index, "scene");
-        return make_scene(scenario_for(options, index), rng, options.duration_s);
+        return make_scene(scenario_for(options, index), rng,
+                          options.scene_duration_s > 0 ? options.scene_duration_s : options.duration_s);
       }()),
       operator_(scene_, [&] {
         Rng rng(options.seed, index, "style");

@@ -31,6 +31,10 @@ struct SimOptions {
   std::string force_missing_calibration;
   double drop_scale = 1.0;         // multiplies every stream's drop probability
   bool write_bev = true;
+  // The scene is sized for this long (the tunnel's length grows with it,
+  // scene.cpp); 0 = duration_s. The closed loop gives the machine more time
+  // than the tunnel needs, so finishing it is possible.
+  double scene_duration_s = 0;
 };
 
 struct StageTimes {

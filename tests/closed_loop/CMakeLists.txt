@@ -1,0 +1,7 @@
+# Closed loop (docs/closed_loop.md): metrics on hand-made traces, fault
+# injection and message summaries on real encoded messages (fast, unit), and
+# the harness itself: episodes in the simulator with the expert, zero and a
+# tiny checkpoint, determinism, faults and the `sensvla drive` command.
+sensvla_test(test_closed_loop_units SOURCES test_metrics.cpp test_fault_injector.cpp
+             DEPS sensvla_closed_loop LABELS unit)
+sensvla_test(test_closed_loop_harness SOURCES test_drive.cpp DEPS sensvla_closed_loop LABELS unit)
