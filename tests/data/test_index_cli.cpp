@@ -32,8 +32,10 @@ TEST_F(IndexCli, JsonReportAndStatistics) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);  // exactly one document
   EXPECT_EQ(j["sequences"], 5);
-  EXPECT_EQ(j["samples"]["train"].get<int>() + j["samples"]["val"].get<int>(), 50);
+  EXPECT_EQ(j["samples"]["train"].get<int>() + j["samples"]["val"].get<int>() + j["samples"]["test"].get<int>(), 50);
   EXPECT_EQ(j["samples"]["val"], 10);
+  EXPECT_EQ(j["samples"]["test"], 10);
+  EXPECT_EQ(j["sequences_by_split"], (nlohmann::json{{"train", 3}, {"val", 1}, {"test", 1}}));
   EXPECT_EQ(j["discarded"]["sequence_edge"], 5 * 100);
   for (const char* reason : {"calibration", "time_backwards", "command_missing", "camera", "lidar", "sensor_gap"})
     EXPECT_EQ(j["discarded"][reason], 0) << reason;

@@ -133,7 +133,7 @@ TEST_F(EvaluatorTest, MetricsAreThoseOfTheSavedPredictions) {
   dopt.quiet = true;
   data::Dataset dataset(dopt);
   std::map<std::string, const float*> truth;
-  for (const auto& ref : dataset.samples(data::Split::Val)) {
+  for (const auto& ref : dataset.samples(data::Split::Test)) {
     const auto& s = dataset.sequences()[ref.sequence];
     truth[sample_id(s.name, ref.t0)] = s.kept_actions.data() + ref.kept * kChunk * kActionDim;
   }
