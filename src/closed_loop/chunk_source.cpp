@@ -12,8 +12,8 @@ class ExpertSource final : public ChunkSource {
   std::string name() const override { return "expert"; }
   bool uses_lidar() const override { return true; }
   const DataConfig& data_config() const override { return config_; }
-  bool compute(const runtime::InferenceRequest& request, const data::LiveRecording&, runtime::Chunk* out,
-               std::string*) override {
+  bool prepare(const runtime::InferenceRequest&, const data::LiveRecording&, std::string*) override { return true; }
+  bool act(const runtime::InferenceRequest& request, runtime::Chunk* out, std::string*) override {
     const io::msg::LoaderCommand c = command_();
     out->obs_stamp_ns = request.obs_stamp_ns;
     out->arrival_ns = -1;
@@ -35,8 +35,8 @@ class ZeroSource final : public ChunkSource {
   std::string name() const override { return "zero"; }
   bool uses_lidar() const override { return true; }
   const DataConfig& data_config() const override { return config_; }
-  bool compute(const runtime::InferenceRequest& request, const data::LiveRecording&, runtime::Chunk* out,
-               std::string*) override {
+  bool prepare(const runtime::InferenceRequest&, const data::LiveRecording&, std::string*) override { return true; }
+  bool act(const runtime::InferenceRequest& request, runtime::Chunk* out, std::string*) override {
     out->obs_stamp_ns = request.obs_stamp_ns;
     out->arrival_ns = -1;
     out->steps = steps_;

@@ -9,8 +9,14 @@
 //   zero    every action 0: the machine is commanded to stand still
 //   model   sensvla or the baseline from a checkpoint directory
 //
-// compute() runs on whatever thread calls it (the harness's inference step,
-// or the DDS node's inference thread); one caller at a time.
+// A chunk is made in two steps, so that a live node can guard its
+// recording (data::LiveRecording is not thread-safe) only while the
+// observation is assembled and never while the model runs:
+//   prepare(request, live)  reads `live`: assembles the observation (a few ms)
+//   act(request, out)       computes the chunk from it; does not touch `live`
+// compute() is the two in a row (the harness's inference step). All of them
+// run on whatever thread calls them (the harness, or the DDS node's
+// inference thread); one caller at a time.
 #pragma once
 
 #include <functional>
@@ -36,12 +42,19 @@ class ChunkSource {
   // The sample rules the observations follow (the checkpoint's data config;
   // the defaults for expert and zero).
   virtual const DataConfig& data_config() const = 0;
-  // The chunk for `request` (its obs_stamp_ns is the observation time;
-  // masks and rtc's prefix as the runtime asks), from the messages the
-  // runtime received (`live`). false with a one-line reason when no chunk
-  // can be made yet (e.g. not enough history).
-  virtual bool compute(const runtime::InferenceRequest& request, const data::LiveRecording& live,
-                       runtime::Chunk* out, std::string* why) = 0;
+  // The observation for `request` (its obs_stamp_ns is the observation
+  // time) from the messages the runtime received (`live`). false with a
+  // one-line reason when none can be made yet (e.g. not enough history).
+  virtual bool prepare(const runtime::InferenceRequest& request, const data::LiveRecording& live,
+                       std::string* why) = 0;
+  // The chunk for the request the last successful prepare() was given
+  // (masks and rtc's prefix as the runtime asks). false with a reason.
+  virtual bool act(const runtime::InferenceRequest& request, runtime::Chunk* out, std::string* why) = 0;
+  // prepare() then act().
+  bool compute(const runtime::InferenceRequest& request, const data::LiveRecording& live, runtime::Chunk* out,
+               std::string* why) {
+    return prepare(request, live, why) && act(request, out, why);
+  }
 };
 
 // The scripted operator; `command` returns its command at the current tick.

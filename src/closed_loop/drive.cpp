@@ -78,7 +78,9 @@ nlohmann::json episode_json(const EpisodeResult& e) {
           {"faults_injected", {{"dropped", e.faults.dropped}, {"frozen", e.faults.frozen}, {"black", e.faults.blackened},
                                {"sparse", e.faults.sparsified}, {"nan", e.faults.poisoned}, {"delayed", e.faults.delayed}}},
           {"mcap", e.mcap},
-          {"wall_s", e.wall_s}};
+          {"wall_s", e.wall_s},
+          {"cpu", {{"runtime_s", e.cpu.runtime_s}, {"inference_s", e.cpu.inference_s}, {"simulator_s", e.cpu.simulator_s},
+                   {"tick_p50_us", e.cpu.tick_p50_us}, {"tick_p99_us", e.cpu.tick_p99_us}}}};
 }
 
 }  // namespace

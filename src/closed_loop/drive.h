@@ -5,7 +5,7 @@
 // carries the expert's figures from the same seed (expert_cycles,
 // expert_mean_cycle_s, expert_tunnel_progress_m), the smoothness details
 // (min_boundary_cosine, max_chunk_accel), chunk and fault counters, and the
-// wall-clock figures (compute_ms, wall_s: the only values that differ
+// wall-clock and CPU figures (compute_ms, wall_s, cpu: the only values that differ
 // between two runs of the same seed with fixed latency).
 #pragma once
 

@@ -2,6 +2,7 @@
 #include "closed_loop/episode.h"
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -57,6 +58,13 @@ std::string LatencyModel::name() const { return measured ? "measured" : "fixed:"
 namespace {
 
 constexpr int64_t kTickNs = 40'000'000;
+
+// CPU time of the calling thread: stage costs that hold on a loaded machine.
+double thread_cpu_s() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 // An MCAP of what the runtime saw and did, channels added as topics appear.
 class EpisodeLog {
@@ -193,11 +201,17 @@ class EpisodeRun {
     double reported = 0;
     while (!session_.done()) {
       const int64_t t = static_cast<int64_t>(session_.now_ns());
+      const double c0 = thread_cpu_s();
       deliver(t);
       take_chunk(t);
       const runtime::TickOutput out = tick(t);
+      const double c1 = thread_cpu_s();
       if (!pending_.active) start_inference(t);
+      const double c2 = thread_cpu_s();
       session_.step(&out.command);
+      const double c3 = thread_cpu_s();
+      tick_us_.push_back((c1 - c0) * 1e6);
+      r_.cpu.runtime_s += c1 - c0, r_.cpu.inference_s += c2 - c1, r_.cpu.simulator_s += c3 - c2;
       log_events();
       if (++ticks_ % 25 == 0) live_->prune(data::LiveRecording::horizon(source_.data_config(), t));
       if (progress && session_.time_s() - reported >= 1) progress(session_.time_s() - reported), reported = session_.time_s();
@@ -205,6 +219,8 @@ class EpisodeRun {
     if (progress && session_.time_s() > reported) progress(session_.time_s() - reported);
     finish();
     r_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    r_.cpu.tick_p50_us = quantile(tick_us_, 0.5);
+    r_.cpu.tick_p99_us = quantile(tick_us_, 0.99);
     return std::move(r_);
   }
 
@@ -242,7 +258,7 @@ class EpisodeRun {
   std::vector<sim::SimMessage> sim_messages_;
   std::vector<WireMessage> wire_;
   std::map<int64_t, PlannedPath> plans_;  // by observation stamp, the recent ones
-  std::vector<double> latencies_ms_, compute_ms_;
+  std::vector<double> latencies_ms_, compute_ms_, tick_us_;
   runtime::Mode mode_ = runtime::Mode::Stopped;
   size_t events_logged_ = 0;
   int64_t ticks_ = 0;

@@ -88,6 +88,15 @@ struct EpisodeResult {
   double compute_p50_ms = -1, compute_p99_ms = -1;      // wall time of the chunk computations
   std::string mcap;
   double wall_s = 0;
+  // CPU seconds of the episode's thread by stage: the runtime's own work per
+  // tick (message delivery to the live recording and the watchdog — camera
+  // frames decoded for the black check —, taking the chunk, the tick, the
+  // episode's logging), the chunk computations, the simulator; and the
+  // runtime's per-tick cost quantiles (µs).
+  struct Cpu {
+    double runtime_s = 0, inference_s = 0, simulator_s = 0;
+    double tick_p50_us = -1, tick_p99_us = -1;
+  } cpu;
   FaultCounters faults;
   // For the report's pictures.
   std::vector<TickTrace> ticks;

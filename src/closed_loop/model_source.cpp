@@ -26,9 +26,17 @@ class ModelSource final : public ChunkSource {
   bool uses_lidar() const override { return policy_.uses_lidar(); }
   const DataConfig& data_config() const override { return policy_.config().data; }
 
-  bool compute(const runtime::InferenceRequest& request, const data::LiveRecording& live, runtime::Chunk* out,
-               std::string* why) override {
-    if (!builder_.build(live, request.obs_stamp_ns, &observation_, why)) return false;
+  bool prepare(const runtime::InferenceRequest& request, const data::LiveRecording& live, std::string* why) override {
+    prepared_ = builder_.build(live, request.obs_stamp_ns, &observation_, why);
+    return prepared_;
+  }
+
+  bool act(const runtime::InferenceRequest& request, runtime::Chunk* out, std::string* why) override {
+    if (!prepared_) {
+      if (why) *why = "no observation prepared";
+      return false;
+    }
+    prepared_ = false;
     policy::Ablation ablation;
     ablation.no_cam = request.input.mask_cameras;
     ablation.no_bev = request.input.mask_bev && policy_.uses_lidar();
@@ -60,6 +68,7 @@ class ModelSource final : public ChunkSource {
   policy::ViewSize views_;
   policy::LiveObservationBuilder builder_;
   policy::Observation observation_;
+  bool prepared_ = false;
 };
 
 }  // namespace

@@ -5,3 +5,5 @@
 sensvla_test(test_closed_loop_units SOURCES test_metrics.cpp test_fault_injector.cpp
              DEPS sensvla_closed_loop LABELS unit)
 sensvla_test(test_closed_loop_harness SOURCES test_drive.cpp DEPS sensvla_closed_loop LABELS unit)
+sensvla_test(test_closed_loop_model TORCH SOURCES test_drive_model.cpp
+             DEPS sensvla_closed_loop sensvla_policy sensvla_lidar sensvla_vlm LABELS unit)

@@ -75,7 +75,7 @@ TEST(ClosedLoopHarness, ZeroCommandsNothingAndNeverCollides) {
 }
 
 nlohmann::json without_wall_clock(nlohmann::json doc) {
-  for (auto& e : doc["episodes"]) e.erase("compute_ms"), e.erase("wall_s");
+  for (auto& e : doc["episodes"]) e.erase("compute_ms"), e.erase("wall_s"), e.erase("cpu");
   return doc;
 }
 
