@@ -2,6 +2,8 @@
 // request's tick built from the runtime's live recording by the dataset's
 // own code (policy/live_observation.h), the mode's masks as the ablation the
 // model was evaluated with, rtc's prefix as the flow solve's guidance.
+#include <algorithm>
+
 #include <nlohmann/json.hpp>
 
 #include "closed_loop/chunk_source.h"
@@ -42,9 +44,12 @@ class ModelSource final : public ChunkSource {
     ablation.no_bev = request.input.mask_bev && policy_.uses_lidar();
     policy::Guidance guidance;
     if (request.guided && request.prefix_steps > 0) {
-      guidance.prefix_steps = std::min(request.prefix_steps, static_cast<int>(policy_.config().data.chunk_length));
+      const int steps = static_cast<int>(policy_.config().data.chunk_length);
+      guidance.prefix_steps = std::min(request.prefix_steps, steps);
+      // The frozen rows, then the plan's continuation as the soft steps' targets.
+      const int rows = std::min({request.prefix_rows, steps, guidance.prefix_steps + guidance.soft_steps});
       guidance.prefix.clear();
-      for (int k = 0; k < guidance.prefix_steps; ++k)
+      for (int k = 0; k < rows; ++k)
         for (double v : request.prefix[k]) guidance.prefix.push_back(static_cast<float>(v));
     }
     const policy::ActionChunk chunk = policy_.act(observation_, ablation, guidance);

@@ -131,6 +131,13 @@ void Controller::fill_request(int64_t now_ns, InferenceRequest* out) const noexc
   out->guided = config_.executor.kind == ExecutorKind::Rtc;
   out->prefix_steps =
       out->guided ? executor_->prefix(now_ns, out->latency_estimate_ns, out->prefix.data(), kMaxChunkSteps) : 0;
+  out->prefix_rows = out->prefix_steps;
+  if (out->prefix_steps == 0) return;
+  const int64_t step = config_.executor.step_ns();
+  for (int k = out->prefix_steps; k < out->prefix_steps + config_.rtc_soft_steps && k < kMaxChunkSteps; ++k) {
+    if (!executor_->plan_at(now_ns + k * step, &out->prefix[static_cast<size_t>(k)])) break;
+    out->prefix_rows = k + 1;
+  }
 }
 
 }  // namespace sensvla::runtime

@@ -66,6 +66,9 @@ struct ControllerConfig {
   double latency_quantile = 0.9;
   int64_t inference_deadline_ns = 200'000'000;  // one chunk step: receding K = 1 wants a chunk this often
   int64_t status_period_ns = 1'000'000'000;     // /runtime/status at 1 Hz besides transitions
+  // rtc: rows of the plan's continuation past the frozen prefix handed to the
+  // guided solve as its soft steps' targets (policy.h Guidance::soft_steps).
+  int rtc_soft_steps = 2;
 };
 
 // The /runtime/status values (SPEC §10) and the counters behind them.
@@ -96,7 +99,10 @@ struct InferenceRequest {
   int64_t latency_estimate_ns = 0;
   bool guided = false;               // rtc: guide the first prefix_steps toward `prefix`
   int prefix_steps = 0;              // 0 = unguided (cold start, other executors)
-  std::array<Action, kMaxChunkSteps> prefix{};  // the current plan at obs_stamp + k·S, k < prefix_steps
+  // Rows of `prefix` filled: the prefix_steps frozen ones, then the plan's
+  // continuation for the solve's soft steps (up to rtc_soft_steps more).
+  int prefix_rows = 0;
+  std::array<Action, kMaxChunkSteps> prefix{};  // the current plan at obs_stamp + k·S, k < prefix_rows
 };
 
 enum class ChunkStatus : uint8_t {

@@ -228,6 +228,10 @@ TEST(Controller, RequestCarriesMasksAndTheRtcPrefix) {
   ASSERT_EQ(request.prefix_steps, 2);
   EXPECT_NEAR(request.prefix[0][kVx], 3.2, 1e-9);  // the plan's vx = time, at 3.2 s and 3.4 s
   EXPECT_NEAR(request.prefix[1][kVx], 3.4, 1e-9);
+  // The plan's continuation follows for the guided solve's soft steps.
+  ASSERT_EQ(request.prefix_rows, 2 + c.config().rtc_soft_steps);
+  EXPECT_NEAR(request.prefix[2][kVx], 3.6, 1e-9);
+  EXPECT_NEAR(request.prefix[3][kVx], 3.8, 1e-9);
   EXPECT_FALSE(request.input.mask_cameras);
   plant.camera_front = false;
   for (int tick = 80; tick < 90; ++tick) (void)plant.step(tick);
