@@ -23,4 +23,4 @@ sensvla_warnings(sensvla)
 # Commands that never include torch compile without the torch PCH (seconds, not ~10 s).
 sensvla_torch_free(cmd_bench.cpp cmd_bench_policy.cpp cmd_compare.cpp cmd_demo.cpp cmd_eval.cpp cmd_index.cpp
                    cmd_inspect.cpp cmd_pretrain_bev.cpp cmd_simulate.cpp cmd_tokenize.cpp cmd_train.cpp cmd_viz.cpp
-                   cmd_bridge.cpp cmd_record.cpp)
+                   cmd_bridge.cpp cmd_record.cpp cmd_serve.cpp)

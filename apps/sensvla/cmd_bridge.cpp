@@ -5,9 +5,10 @@
 // summary: messages/s and MB/s published against the recording's own
 // real-time rates. SIGINT/SIGTERM end it cleanly.
 //
-// `--simulate` (the running simulator on the wire, moved by the commands it
-// receives) parses but is refused with exit 2 until the steppable simulator
-// exists.
+// `sensvla bridge --simulate --scenario loading|driving --seed S [--faults
+// SPEC] [--duration S] [--wait-for-node S] [--domain N] [--json]`: the running
+// simulator on the wire in real time, moved by the /vehicle/command it
+// receives (closed_loop/sim_bridge.h); a summary at the end.
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -16,6 +17,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "closed_loop/sim_bridge.h"
 #include "command.h"
 #include "core/error.h"
 #include "core/progress.h"
@@ -27,6 +29,8 @@ namespace {
 
 struct Args {
   dds::PlayerOptions player;
+  loop::SimBridgeOptions sim;
+  bool sim_duration_given = false;
   std::string topics, transport = "default";
   bool simulate = false, json = false, quiet = false;
 };
@@ -62,10 +66,32 @@ void print_summary(const dds::PlayerReport& r, const std::string& transport) {
   }
 }
 
+void print_sim_summary(const loop::SimBridgeReport& r) {
+  std::printf("bridge --simulate: %s seed %llu on domain %d, %.1f s simulated in %.1f s%s\n", r.scenario.c_str(),
+              static_cast<unsigned long long>(r.seed), r.domain, r.sim_s, r.wall_s, r.stopped ? " (stopped)" : "");
+  std::printf("  cycles %d, dumps %d (%.2f m3 on target), collisions %d, commands received %lld, ticks %lld "
+              "(followed %lld, held still %lld)\n",
+              r.cycles, r.dumps, r.dumped_m3, r.collisions, static_cast<long long>(r.commands_received),
+              static_cast<long long>(r.ticks), static_cast<long long>(r.ticks_followed),
+              static_cast<long long>(r.ticks_held));
+  std::printf("  published %lld messages, %.1f MB; lateness p50 %.2f ms, p99 %.2f ms\n",
+              static_cast<long long>(r.messages), r.bytes / 1e6, r.lateness_p50_ms, r.lateness_p99_ms);
+}
+
+void simulate(Args& a) {
+  a.sim.participant.domain = a.player.participant.domain;
+  a.sim.participant.transport = dds::parse_transport(a.transport);
+  a.sim.participant.name = "sensvla_bridge_sim";
+  if (a.player.duration_s > 0) a.sim.duration_s = a.player.duration_s;
+  dds::StopOnSignal stop;
+  a.sim.stop = &stop.flag();
+  const loop::SimBridgeReport report = loop::run_sim_bridge(a.sim);
+  if (a.json) std::printf("%s\n", loop::to_json(report).c_str());
+  else print_sim_summary(report);
+}
+
 void bridge(Args& a) {
-  if (a.simulate) {
-    throw_bad_input("bridge --simulate: not available yet (it needs the steppable simulator); use --mcap FILE");
-  }
+  if (a.simulate) return simulate(a);
   if (a.player.mcap.empty()) throw_bad_input("bridge: give --mcap FILE");
   a.player.participant.transport = dds::parse_transport(a.transport);
   a.player.participant.name = "sensvla_bridge";
@@ -101,12 +127,20 @@ void setup(CLI::App& root) {
   auto* cmd = root.add_subcommand("bridge", "Publish a recording on the ROS 2 wire (DDS) with its original timing");
   auto args = std::make_shared<Args>();
   auto* mcap = cmd->add_option("--mcap", args->player.mcap, "the MCAP recording to publish");
-  auto* sim = cmd->add_flag("--simulate", args->simulate, "publish a running simulation (not available yet)");
+  auto* sim = cmd->add_flag("--simulate", args->simulate,
+                            "publish a running simulation moved by the /vehicle/command it receives");
   mcap->excludes(sim);
+  cmd->add_option("--scenario", args->sim.scenario, "--simulate: loading or driving")->capture_default_str();
+  cmd->add_option("--seed", args->sim.seed, "--simulate: the simulation's seed")->capture_default_str();
+  cmd->add_option("--faults", args->sim.faults, "--simulate: fault spec TARGET:KIND@START[-END],... (SPEC §10)");
+  cmd->add_option("--preset", args->sim.preset, "--simulate: sensor preset demo or paper")->capture_default_str();
+  cmd->add_option("--wait-for-node", args->sim.wait_for_node_s,
+                  "--simulate: wait up to S seconds for a /vehicle/command publisher before starting");
   cmd->add_option("--rate", args->player.rate, "playback speed; 2 = twice real time, 0 = as fast as possible")
       ->capture_default_str();
   cmd->add_flag("--loop", args->player.loop, "start over at the end of the file");
-  cmd->add_option("--duration", args->player.duration_s, "stop after S seconds of wall time (0: no limit)");
+  cmd->add_option("--duration", args->player.duration_s,
+                  "stop after S seconds of wall time (0: no limit; --simulate: the simulated duration, default 60)");
   cmd->add_option("--topics", args->topics,
                   "comma-separated topics to publish (default: every CDR topic but the node's outputs "
                   "/vehicle/command, /runtime/status, /policy/path)");

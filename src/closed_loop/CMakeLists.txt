@@ -14,4 +14,6 @@ sensvla_library(sensvla_closed_loop
     episode.cpp
     drive.cpp
     report.cpp
+    serve.cpp
+    sim_bridge.cpp
   DEPS sensvla_runtime sensvla_io sensvla_data sensvla_sim sensvla_policy_data sensvla_dds sensvla_viz)

@@ -100,6 +100,8 @@ class EpisodeLog {
   std::map<std::string, uint16_t> channels_;
 };
 
+}  // namespace
+
 sim::SimOptions sim_options(const DriveOptions& o, int episode) {
   sim::SimOptions s;
   s.preset = sim::preset_by_name(o.preset);
@@ -128,6 +130,8 @@ EventMark mark_of(const sim::SimEvent& e) {
   }
   return m;
 }
+
+namespace {
 
 // The scripted operator alone on the same seed: its route and cycles.
 struct Reference {
@@ -190,7 +194,7 @@ class EpisodeRun {
         controller_(controller_config(o, source)) {
     r_.seed = o.seed + static_cast<uint64_t>(episode);
     r_.scenario = o.scenario;
-    if (!o.out_dir.empty()) r_.mcap = (std::filesystem::path(o.out_dir) / (episode_stem(episode) + ".mcap")).string();
+    if (!o.out_dir.empty() && o.record) r_.mcap = (std::filesystem::path(o.out_dir) / (episode_stem(episode) + ".mcap")).string();
     log_ = std::make_unique<EpisodeLog>(r_.mcap);
   }
 

@@ -29,6 +29,8 @@
 #include "closed_loop/metrics.h"
 #include "runtime/executor.h"
 #include "runtime/watchdog.h"
+#include "sim/session.h"
+#include "sim/simulator.h"
 
 namespace sensvla::loop {
 
@@ -55,6 +57,7 @@ struct DriveOptions {
   LatencyModel latency;
   std::string device = "cpu";
   std::string out_dir;             // episode MCAPs go here ("" = none)
+  bool record = true;              // write the episode MCAPs into out_dir
   bool continue_without_camera = false;
 };
 
@@ -107,6 +110,13 @@ struct EpisodeResult {
 
 // "episode_007": the stem of an episode's files.
 std::string episode_stem(int episode);
+
+// The simulation of episode `episode` (seed + episode, the --faults spec
+// alone, a driving scene sized so that its tunnel is finishable); shared
+// with `bridge --simulate`.
+sim::SimOptions sim_options(const DriveOptions& options, int episode);
+// A ground-truth event as the metrics read it.
+EventMark mark_of(const sim::SimEvent& event);
 
 // Runs episode `episode` (seed = options.seed + episode) with `source`
 // (nullptr: the options' expert or zero source is made for the episode).
