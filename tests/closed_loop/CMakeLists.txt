@@ -7,3 +7,13 @@ sensvla_test(test_closed_loop_units SOURCES test_metrics.cpp test_fault_injector
 sensvla_test(test_closed_loop_harness SOURCES test_drive.cpp DEPS sensvla_closed_loop LABELS unit)
 sensvla_test(test_closed_loop_model TORCH SOURCES test_drive_model.cpp
              DEPS sensvla_closed_loop sensvla_policy sensvla_lidar sensvla_vlm LABELS unit)
+# `sensvla serve` + `sensvla bridge --simulate` as two processes over the
+# loopback wire: a loading cycle with the operator's command through the
+# node, a killed and restarted bridge (about 40 s + 30 s of wall time).
+if(TARGET sensvla_dds)
+  sensvla_test(test_serve SOURCES test_serve.cpp DEPS sensvla_closed_loop LABELS slow)
+  target_include_directories(test_serve PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  if(TARGET sensvla)
+    add_dependencies(test_serve sensvla)
+  endif()
+endif()
