@@ -22,6 +22,8 @@
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "data/transforms.h"
+#include "eval/diagnostics.h"
+#include "eval/phase.h"
 #include "eval/report.h"
 #include "policy/batch_input.h"
 #include "policy/checkpoint.h"
@@ -94,6 +96,21 @@ struct Run {
   int64_t samples = 0;  // samples per ablation
   int image_width = 0, image_height = 0;
   Progress* progress = nullptr;
+  policy::BevAttentionProbe* probe = nullptr;  // attached to the expert while `full` is solved
+
+  // emit() with the probe attached for `full`: the diagnostics read the unablated model.
+  void emit_probed(const std::string& ablation, const policy::ExpertContext& context, const data::Batch& batch,
+                   const torch::Tensor& truth, int64_t position, int64_t count,
+                   std::vector<PredictionRecord>* records) const {
+    model->expert->probe = ablation == "full" ? probe : nullptr;
+    try {
+      emit(ablation, context, batch, truth, position, count, records);
+    } catch (...) {
+      model->expert->probe = nullptr;
+      throw;
+    }
+    model->expert->probe = nullptr;
+  }
 
   data::LoaderOptions loader_options() const {
     data::LoaderOptions lo;
@@ -126,6 +143,7 @@ struct Run {
         r.task_group = batch.task_groups[i];
         r.ablation = ablation;
         r.draw = k;
+        r.phase = phase_of_prompt(batch.prompts[i]);
         r.predicted = to_chunk(z.data_ptr<float>() + i * steps * kActionDim);
         r.ground_truth = to_chunk(truth.data_ptr<float>() + i * steps * kActionDim);
         records->push_back(std::move(r));
@@ -163,7 +181,7 @@ struct Run {
       for (const auto& name : ablations) {
         auto& out = by_ablation[name];
         if (name == "full") {
-          emit(name, full, *batch, truth, position, count, &out);
+          emit_probed(name, full, *batch, truth, position, count, &out);
         } else if (name == "no-bev") {
           policy::ExpertContext ctx = full;
           ctx.bev_mask = torch::zeros({b, full.bev.size(1)}, torch::TensorOptions(full.bev.device()).dtype(torch::kBool));
@@ -206,11 +224,31 @@ struct Run {
       const int64_t count = std::min<int64_t>(batch->size(), samples - position);
       policy::ModelInput in = policy::model_input(*batch, tokenizer, *model);
       policy::apply_ablation(in, mask, model->vlm->config);
-      emit(name, model->encode(in), *batch, physical_truth(*batch), position, count, records);
+      emit_probed(name, model->encode(in), *batch, physical_truth(*batch), position, count, records);
       position += count;
     }
   }
 };
+
+// diagnostics.layers: per expert cross layer (1..) its source, tanh(g) of
+// its gate (bev layers; null otherwise) and the share of the `full`
+// ablation's cross-attention mass on BEV keys (0 for vlm layers, 1 for bev
+// layers by construction; null when the layer attended nothing).
+nlohmann::json layer_diagnostics(policy::PolicyModel& model, const policy::BevAttentionProbe& probe) {
+  std::map<int, double> gates;
+  for (const auto& [layer, value] : model->expert->gate_values()) gates[layer] = value;
+  const std::vector<double> share = probe.share();
+  nlohmann::json layers = nlohmann::json::array();
+  for (size_t i = 1; i < model->expert->layers->size(); ++i) {
+    const auto* layer = model->expert->layers->ptr(i)->as<policy::ExpertLayerImpl>();
+    nlohmann::json j = {{"layer", i}, {"source", policy::cross_source_name(layer->source)}};
+    j["gate"] = gates.count(int(i)) ? nlohmann::json(gates[int(i)]) : nlohmann::json(nullptr);
+    const bool measured = i - 1 < share.size() && std::isfinite(share[i - 1]);
+    j["bev_attention_share"] = measured ? nlohmann::json(share[i - 1]) : nlohmann::json(nullptr);
+    layers.push_back(std::move(j));
+  }
+  return layers;
+}
 
 nlohmann::json only_ablations(const nlohmann::json& metrics, const char* key) {
   nlohmann::json j = metrics;
@@ -237,7 +275,8 @@ void write_eval_files(const nlohmann::json& metrics, const std::string& dir) {
      << "## Table II — robustness ablations (Agg = mean z-space RMSE, Δ× = Agg / Agg(full))\n\n"
      << table2_markdown({m}) << "\n"
      << "## RMSE per horizon step (full, aggregate)\n\n"
-     << per_step_markdown(m) << "\n";
+     << per_step_markdown(m) << "\n"
+     << diagnostics_markdown({m});
   if (metrics.contains("draw_mean")) {
     const auto mean = only_ablations(metrics, "draw_mean");
     ModelMetrics b{name + " mean of " + std::to_string(metrics.value("draws", 1)), m.source, &mean};
@@ -318,6 +357,8 @@ nlohmann::json evaluate(const EvalOptions& options) {
     if (!(a == "no-bev" && model->kind == policy::ModelKind::Baseline)) ablations.push_back(a);
 
   Run run{options, state, model, *tokenizer, dataset, stats};
+  policy::BevAttentionProbe probe;
+  run.probe = &probe;
   run.seed = static_cast<uint64_t>(options.seed >= 0 ? options.seed : config.flow.noise_seed);
   const int64_t strided = (split_samples + options.stride - 1) / options.stride;
   run.samples = options.max_samples > 0 ? std::min(options.max_samples, strided) : strided;
@@ -346,6 +387,8 @@ nlohmann::json evaluate(const EvalOptions& options) {
 
   const EvalMetrics metrics = compute_metrics(records, state.stats.action);
   nlohmann::json doc = metrics_to_json(metrics);
+  doc["diagnostics"]["layers"] = layer_diagnostics(model, probe);
+  doc["diagnostics"]["attention_measured_on"] = "full ablation, every flow step of every draw, mean over (sample, head, query)";
   doc["model"] = policy::model_kind_name(model->kind);
   doc["checkpoint"] = abs_path(options.checkpoint_dir);
   doc["data"] = abs_path(options.data_dir);

@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "eval/phase.h"
 
 namespace sensvla::eval {
 
@@ -118,6 +119,21 @@ std::map<std::string, AblationMetrics> aggregate(const std::vector<const Predict
   return out;
 }
 
+std::map<std::string, std::map<std::string, GroupMetrics>> split_by_phase(
+    const std::vector<const PredictionRecord*>& records, const ComponentStats& stats) {
+  std::map<std::string, std::map<std::string, Accumulator>> acc;  // ablation -> phase group
+  for (const PredictionRecord* r : records) acc[r->ablation][r->phase.empty() ? kUnknownPhase : r->phase].add(*r);
+  std::map<std::string, std::map<std::string, GroupMetrics>> out;
+  for (const auto& [ablation, phases] : acc)
+    for (const auto& [phase, accumulator] : phases) {
+      GroupMetrics g = accumulator.finish(stats);
+      g.rmse_per_step.clear();
+      g.se.assign(accumulator.se.begin(), accumulator.se.end());
+      out[ablation][phase] = std::move(g);
+    }
+  return out;
+}
+
 void check_finite(const PredictionRecord& r) {
   for (int k = 0; k < kChunk; ++k)
     for (int d = 0; d < kActionDim; ++d)
@@ -153,6 +169,7 @@ EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const 
     if (std::none_of(list.begin(), list.end(), [](const PredictionRecord* r) { return r->draw == 0; }))
       throw_bad_input("sample '" + key.second + "' (" + key.first + "): no draw 0, the executed draw");
   m.ablations = aggregate(executed, stats);
+  m.phases = split_by_phase(executed, stats);
   if (m.draws > 1) {
     std::vector<PredictionRecord> means;  // one record per (ablation, sample): the mean chunk of its draws
     means.reserve(draws_of.size());
@@ -236,6 +253,15 @@ nlohmann::json metrics_to_json(const EvalMetrics& m) {
                       {"headline", "draw 0 (the executed draw)"}};
   if (!m.draw_mean.empty()) j["draw_mean"] = ablations_to_json(m.draw_mean);
   if (!m.best_of_k.empty()) j["best_of_k"] = ablations_to_json(m.best_of_k);
+  nlohmann::json phases = nlohmann::json::object();
+  for (const auto& [ablation, groups] : m.phases)
+    for (const auto& [phase, g] : groups) {
+      nlohmann::json p = group_to_json(g);
+      p.erase("rmse_per_step");
+      p["se"] = g.se;
+      phases[ablation][phase] = std::move(p);
+    }
+  j["diagnostics"]["phases"] = std::move(phases);
   return j;
 }
 
@@ -262,7 +288,8 @@ std::map<std::string, SequenceSums> sequence_sums_from_json(const nlohmann::json
 nlohmann::json record_to_json(const PredictionRecord& r) {
   return {{"sample", r.sample},       {"sequence", r.sequence},
           {"task_group", r.task_group}, {"ablation", r.ablation},
-          {"draw", r.draw},           {"predicted", chunk_to_json(r.predicted)},
+          {"draw", r.draw},           {"phase", r.phase},
+          {"predicted", chunk_to_json(r.predicted)},
           {"ground_truth", chunk_to_json(r.ground_truth)}};
 }
 
@@ -277,6 +304,7 @@ PredictionRecord record_from_json(const nlohmann::json& j, const std::string& wh
     if (!j["draw"].is_number_integer() || j["draw"].get<int>() < 0) throw_bad_input(where + ": 'draw' must be >= 0");
     r.draw = j["draw"].get<int>();
   }
+  if (j.contains("phase")) r.phase = string_field(j, "phase", where);
   if (!j.contains("predicted") || !j.contains("ground_truth"))
     throw_bad_input(where + ": missing 'predicted' or 'ground_truth'");
   r.predicted = chunk_from_json(j["predicted"], where + ": predicted");

@@ -21,6 +21,9 @@
 //    as one prediction (how much of the single draw's error is its spread);
 //  - "best_of_k": per sample, the draw with the lowest z-space MSE against
 //    the truth (an oracle: it looks at the answer).
+// Per operator phase (phase.h, from the prompt at t0): the executed draw's
+// metrics of each ablation split by phase group; the groups partition the
+// records, so their record-weighted mean squared errors give the aggregate's.
 // Every view also keeps per-sequence sums (SequenceSums), from which any
 // figure above except the per-step RMSE is recomputed over a resampled set
 // of sequences (bootstrap.h).
@@ -55,6 +58,7 @@ struct PredictionRecord {
   std::string task_group;  // loading | driving
   std::string ablation;    // full | img-blur | no-state-hist | no-bev | no-cam
   int draw = 0;            // sampling draw 0..K-1
+  std::string phase;       // phase group (phase.h); "" = unknown
   Chunk predicted{}, ground_truth{};
 };
 
@@ -64,6 +68,7 @@ struct GroupMetrics {
   double fde = 0, ade = 0;
   double agg_z = 0;
   int64_t samples = 0;  // records that contributed (samples x draws for "mean")
+  std::vector<double> se;  // summed squared error per component (phase groups only, else empty)
 };
 
 // Sums over the records of one sequence (physical units): squared errors
@@ -87,6 +92,8 @@ struct EvalMetrics {
   std::map<std::string, AblationMetrics> ablations;  // the headline: draw 0, the executed one
   std::map<std::string, AblationMetrics> draw_mean;  // only when some sample has > 1 draw
   std::map<std::string, AblationMetrics> best_of_k;  // only when some sample has > 1 draw
+  // ablation -> phase group -> metrics of draw 0 (rmse_per_step left empty)
+  std::map<std::string, std::map<std::string, GroupMetrics>> phases;
   int draws = 1;
 };
 
@@ -98,11 +105,15 @@ EvalMetrics compute_metrics(const std::vector<PredictionRecord>& records, const 
 // {"ablations": {"<name>": {"groups": {"aggregate": {"rmse": {...}, "fde", "ade", "samples", "agg_z",
 //   "rmse_per_step": [...]}, ...}, "agg_z", "delta_x",
 //   "per_sequence": {"<sequence>": {"task_group", "records", "se": [6], "se_disp", "fde_sum", "ade_sum"}}}},
-//  "draw_mean": {...}, "best_of_k": {...}, "draws": K, "headline": "draw 0 (the executed draw)"}
+//  "draw_mean": {...}, "best_of_k": {...}, "draws": K, "headline": "draw 0 (the executed draw)",
+//  "diagnostics": {"phases": {"<ablation>": {"<phase group>": {"rmse", "fde", "ade", "agg_z", "samples",
+//    "se": [6] summed squared errors}}}}}
+// (the evaluator adds diagnostics.layers, the expert's gates and BEV attention shares).
 nlohmann::json metrics_to_json(const EvalMetrics& metrics);
 
 // predictions.jsonl: one JSON object per line, {"sample", "sequence",
-// "task_group", "ablation", "draw", "predicted": 10x6, "ground_truth": 10x6}.
+// "task_group", "ablation", "draw", "phase", "predicted": 10x6, "ground_truth": 10x6}
+// ("phase" optional on reading).
 nlohmann::json record_to_json(const PredictionRecord& record);
 PredictionRecord record_from_json(const nlohmann::json& j, const std::string& where);
 std::vector<PredictionRecord> read_predictions(const std::string& path);

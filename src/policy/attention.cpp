@@ -3,6 +3,7 @@
 #include "policy/attention.h"
 
 #include <cmath>
+#include <limits>
 
 #include "core/torch_compat.h"
 
@@ -48,6 +49,18 @@ torch::Tensor AttentionImpl::attend(const torch::Tensor& x, const KeyValue& kv, 
   auto out = compat::attention(qh, kv.k, kv.v, mask, causal, 1.0 / std::sqrt(static_cast<double>(head_dim)));
   out = o->forward(out.transpose(1, 2).reshape({b, tq, heads * head_dim}));
   return any_valid.defined() ? out * any_valid : out;
+}
+
+torch::Tensor AttentionImpl::weights(const torch::Tensor& x, const KeyValue& kv) {
+  TORCH_CHECK(x.dim() == 3 && x.size(0) == kv.k.size(0), "attention query: expected [", kv.k.size(0),
+              ", Tq, W], found ", x.sizes());
+  auto qh = split_heads(q->forward(x), heads, head_dim).to(torch::kFloat32);           // [B, H, Tq, Dh]
+  auto scores = torch::matmul(qh, kv.k.to(torch::kFloat32).transpose(-2, -1)) /        // [B, H, Tq, Tk]
+                std::sqrt(static_cast<double>(head_dim));
+  if (!kv.mask.defined()) return torch::softmax(scores, -1);
+  auto allowed = kv.mask.view({x.size(0), 1, 1, -1});
+  auto probs = torch::softmax(scores.masked_fill(allowed.logical_not(), std::numeric_limits<float>::lowest()), -1);
+  return probs * kv.mask.any(1).to(torch::kFloat32).view({x.size(0), 1, 1, 1});
 }
 
 FeedForwardImpl::FeedForwardImpl(int64_t width, int64_t mult) {

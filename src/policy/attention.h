@@ -33,6 +33,11 @@ struct AttentionImpl : torch::nn::Module {
   // x [B, Tq, W] attends to kv -> [B, Tq, W]. causal: query i sees keys <= i
   // (self-attention only, Tq == Tk).
   torch::Tensor attend(const torch::Tensor& x, const KeyValue& kv, bool causal);
+  // The attention probabilities attend(x, kv, false) applies, recomputed
+  // plainly on the side (float32 softmax of q k^T / sqrt(Dh) over the valid
+  // keys): [B, H, Tq, Tk], each row summing to 1, rows of a sample without
+  // a valid key all zero. For diagnostics; attend() does not use it.
+  torch::Tensor weights(const torch::Tensor& x, const KeyValue& kv);
   // Self-attention of x with itself (keys are recomputed every call).
   torch::Tensor forward(const torch::Tensor& x, bool causal) { return attend(x, project(x, {}), causal); }
 

@@ -3,6 +3,7 @@
 #include "policy/expert.h"
 
 #include <cmath>
+#include <limits>
 
 #include "core/config.h"
 #include "core/error.h"
@@ -58,7 +59,12 @@ KeyValue ExpertLayerImpl::project(const ExpertContext& c) {
   return cross_attn->project(torch::cat({c.context, c.bev.to(c.context.scalar_type())}, 1), mask);
 }
 
-torch::Tensor ExpertLayerImpl::forward(const torch::Tensor& x_in, const KeyValue* cross) {
+int64_t ExpertLayerImpl::bev_from(const ExpertContext& c) const {
+  if (!has_cross || source == CrossSource::Vlm) return -1;
+  return source == CrossSource::Bev ? 0 : c.context.size(1);
+}
+
+torch::Tensor ExpertLayerImpl::forward(const torch::Tensor& x_in, const KeyValue* cross, torch::Tensor* cross_query) {
   auto x = x_in;
   auto drop = [&](const torch::Tensor& y) { return torch::dropout(y, dropout, is_training()); };
   // Layer 0 lets every chunk step see every other; later layers are causal
@@ -66,7 +72,9 @@ torch::Tensor ExpertLayerImpl::forward(const torch::Tensor& x_in, const KeyValue
   x = x + drop(self_attn(norm_self(x), /*causal=*/has_cross));
   if (has_cross) {
     TORCH_CHECK(cross != nullptr, "expert cross layer called without keys/values");
-    auto attn = drop(cross_attn->attend(norm_cross(x), *cross, false));
+    auto query = norm_cross(x);
+    auto attn = drop(cross_attn->attend(query, *cross, false));
+    if (cross_query) *cross_query = query;
     x = gate.defined() ? x + torch::tanh(gate).to(x.scalar_type()) * attn : x + attn;
   }
   return x + drop(ff(norm_ff(x)));
@@ -111,19 +119,60 @@ torch::Tensor ActionExpertImpl::embed(const torch::Tensor& x_t, const torch::Ten
   return in_proj(x_t.to(dtype)) + pos_embed.unsqueeze(0) + temb.unsqueeze(1);
 }
 
+std::vector<std::pair<int, double>> ActionExpertImpl::gate_values() {
+  std::vector<std::pair<int, double>> out;
+  for (size_t i = 1; i < layers->size(); ++i) {
+    auto* layer = layers->ptr(i)->as<ExpertLayerImpl>();
+    if (layer->gate.defined())
+      out.emplace_back(static_cast<int>(i), std::tanh(layer->gate.detach().to(torch::kCPU, torch::kDouble).item<double>()));
+  }
+  return out;
+}
+
+std::vector<double> BevAttentionProbe::share() const {
+  std::vector<double> out;
+  for (size_t i = 0; i < mass.size(); ++i)
+    out.push_back(rows[i] > 0 ? mass[i] / double(rows[i]) : std::numeric_limits<double>::quiet_NaN());
+  return out;
+}
+
+namespace {
+// Adds one cross layer's BEV mass for queries `query` [B, A, W] to the probe's slot `layer` (1..).
+void measure(BevAttentionProbe& probe, size_t layer, AttentionImpl& attn, const torch::Tensor& query,
+             const KeyValue& kv, int64_t bev_from) {
+  if (probe.mass.size() < layer) probe.mass.resize(layer, 0.0), probe.rows.resize(layer, 0);
+  auto w = attn.weights(query, kv);                  // [B, H, A, Tk]
+  auto counted = w.sum(-1).gt(0.5);                  // [B, H, A] rows with a valid key
+  probe.rows[layer - 1] += counted.sum().item<int64_t>();
+  if (bev_from >= 0) probe.mass[layer - 1] += w.narrow(-1, bev_from, w.size(-1) - bev_from).sum().to(torch::kDouble).item<double>();
+}
+}  // namespace
+
 ExpertCache ActionExpertImpl::prepare(const ExpertContext& context) {
   ExpertCache cache;
-  for (size_t i = 1; i < layers->size(); ++i)
-    cache.layers.push_back(layers->ptr(i)->as<ExpertLayerImpl>()->project(context));
+  for (size_t i = 1; i < layers->size(); ++i) {
+    auto* layer = layers->ptr(i)->as<ExpertLayerImpl>();
+    cache.layers.push_back(layer->project(context));
+    cache.bev_from.push_back(layer->bev_from(context));
+  }
   return cache;
 }
 
 torch::Tensor ActionExpertImpl::forward(const torch::Tensor& x_t, const torch::Tensor& t, const ExpertCache& cache) {
   TORCH_CHECK(cache.layers.size() + 1 == layers->size(), "expert cache: ", cache.layers.size(), " layers, expected ",
               layers->size() - 1);
+  TORCH_CHECK(!probe || cache.bev_from.size() == cache.layers.size(), "expert cache: no BEV key offsets for the probe");
   auto x = embed(x_t, t);
-  for (size_t i = 0; i < layers->size(); ++i)
-    x = layers->ptr(i)->as<ExpertLayerImpl>()->forward(x, i == 0 ? nullptr : &cache.layers[i - 1]);
+  for (size_t i = 0; i < layers->size(); ++i) {
+    auto* layer = layers->ptr(i)->as<ExpertLayerImpl>();
+    if (i == 0 || !probe) {
+      x = layer->forward(x, i == 0 ? nullptr : &cache.layers[i - 1]);
+      continue;
+    }
+    torch::Tensor query;
+    x = layer->forward(x, &cache.layers[i - 1], &query);
+    measure(*probe, i, *layer->cross_attn, query, cache.layers[i - 1], cache.bev_from[i - 1]);
+  }
   return out_proj(norm_out(x));
 }
 
@@ -136,7 +185,9 @@ torch::Tensor ActionExpertImpl::forward_uncached(const torch::Tensor& x_t, const
       x = layer->forward(x, nullptr);
     } else {
       auto kv = layer->project(context);
-      x = layer->forward(x, &kv);
+      torch::Tensor query;
+      x = layer->forward(x, &kv, probe ? &query : nullptr);
+      if (probe) measure(*probe, i, *layer->cross_attn, query, kv, layer->bev_from(context));
     }
   }
   return out_proj(norm_out(x));

@@ -21,6 +21,11 @@
 // projects them once and every evaluation of the flow solver reuses them;
 // forward_uncached() recomputes them each call and is the reference.
 //
+// Diagnostics (docs/eval.md): with a BevAttentionProbe attached, every
+// forward also measures, per cross layer, the share of attention mass its
+// queries put on BEV keys, from a plain softmax computed beside the fused
+// one; the outputs are bit for bit those without the probe.
+//
 // Legend: B batch, A chunk length, W width, Tc context tokens, Tb BEV tokens.
 #pragma once
 
@@ -32,6 +37,7 @@
 #include <torch/types.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/norm_stats.h"  // kActionDim
@@ -59,14 +65,30 @@ struct ExpertContext {
 // Projected keys/values of every cross-attention layer (layers 1..).
 struct ExpertCache {
   std::vector<KeyValue> layers;
+  std::vector<int64_t> bev_from;  // per layer: index of its first BEV key (0 bev, Tc both), -1: none (vlm)
+};
+
+// Cross-attention mass on BEV keys, accumulated over every forward while
+// attached (ActionExpertImpl::probe): a row is one (sample, head, query)
+// softmax over one layer's keys; rows of samples without a valid key
+// (all masked) are not counted.
+struct BevAttentionProbe {
+  std::vector<double> mass;   // [layers - 1] summed BEV mass of the counted rows
+  std::vector<int64_t> rows;  // [layers - 1] counted rows
+  // mass / rows per cross layer, in [0, 1]; NaN where no row was counted.
+  std::vector<double> share() const;
 };
 
 struct ExpertLayerImpl : torch::nn::Module {
   // cross = false: layer 0 (bidirectional self-attention, no cross-attention).
   ExpertLayerImpl(int64_t width, int64_t heads, double dropout, bool cross, CrossSource source);
   KeyValue project(const ExpertContext& context);  // cross layers only
-  // x [B, A, W]; cross: this layer's keys/values (ignored by layer 0)
-  torch::Tensor forward(const torch::Tensor& x, const KeyValue* cross);
+  // Where this layer's BEV keys start in its keys for `context`; -1: it reads none.
+  int64_t bev_from(const ExpertContext& context) const;
+  // x [B, A, W]; cross: this layer's keys/values (ignored by layer 0).
+  // cross_query (optional) receives the cross-attention's query input
+  // LN(x) [B, A, W] (for the probe).
+  torch::Tensor forward(const torch::Tensor& x, const KeyValue* cross, torch::Tensor* cross_query = nullptr);
 
   bool has_cross;
   CrossSource source;
@@ -95,7 +117,10 @@ struct ActionExpertImpl : torch::nn::Module {
   // The input embedding alone: [B, A, W] (exposed for layer-by-layer tests).
   torch::Tensor embed(const torch::Tensor& x_t, const torch::Tensor& t);
   bool reads_bev() const;
+  // tanh(g) of each gated (bev) layer's saved gate, by layer index 1..
+  std::vector<std::pair<int, double>> gate_values();
 
+  BevAttentionProbe* probe = nullptr;  // not owned; measured by forward and forward_uncached
   int64_t width, chunk_length, time_dim;
   torch::nn::Linear in_proj{nullptr};     // [W, 6]
   torch::Tensor pos_embed;                // [A, W] learned chunk-position embedding
