@@ -1,5 +1,6 @@
 // `sensvla simulate --out DIR --sequences N --seed S [--preset demo|paper]
-// [--scenario loading|driving|mixed] [--duration SECONDS] [--jobs N]`:
+// [--scenario loading|driving|mixed] [--duration SECONDS] [--jobs N]
+// [--camera-labels]`:
 // records a simulated dataset, one MCAP per sequence (SPEC §2), with a
 // progress bar in simulated seconds. Same seed and preset give
 // byte-identical files for any --jobs.
@@ -23,7 +24,7 @@ struct SimulateArgs {
   int sequences = 1, jobs = 1;
   uint64_t seed = 0;
   double duration = 60;
-  bool no_faults = false, json = false, quiet = false;
+  bool no_faults = false, camera_labels = false, json = false, quiet = false;
 };
 
 nlohmann::json to_json(const sim::SequenceResult& r) {
@@ -47,6 +48,7 @@ void simulate(const SimulateArgs& a) {
   sim::SimOptions o;
   o.preset = sim::preset_by_name(a.preset);
   o.scenario = a.scenario, o.duration_s = a.duration, o.seed = a.seed, o.faults = !a.no_faults;
+  o.camera_labels = a.camera_labels;
   sim::validate(o);
   ProgressOptions po;
   po.unit = "sim-s";
@@ -90,6 +92,8 @@ void setup(CLI::App& root) {
   cmd->add_option("--duration", a->duration, "seconds per sequence")->default_val(60);
   cmd->add_option("--jobs", a->jobs, "sequences simulated in parallel")->default_val(1);
   cmd->add_flag("--no-faults", a->no_faults, "no outages, missing calibration, jitter or drops");
+  cmd->add_flag("--camera-labels", a->camera_labels,
+                 "record per-pixel class and depth of each camera frame (/ground_truth/camera_*/labels)");
   cmd->add_flag("--quiet", a->quiet, "no progress bar");
   cmd->add_flag("--json", a->json, "print one JSON document on stdout");
   cmd->callback([a] { simulate(*a); });

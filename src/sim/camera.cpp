@@ -537,17 +537,39 @@ Intrinsics camera_intrinsics(const CameraSpec& spec) {
   return k;
 }
 
+void CameraLabels::reset(int w, int h) {
+  width = w, height = h;
+  cls.assign(static_cast<size_t>(w) * h, 0);
+  depth.assign(cls.size(), 0.0f);
+}
+
+namespace {
+
+// Pixel i's label from the hit it was shaded with; optical: its unit ray
+// in the optical frame, whose z turns range into depth.
+inline void put_label(CameraLabels* l, size_t i, bool found, const Hit& hit, const Vec3& optical) {
+  if (!found) return;
+  l->cls[i] = static_cast<uint8_t>(hit.material);
+  l->depth[i] = static_cast<float>(hit.t * optical.z);
+}
+
+}  // namespace
+
 void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
-                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb) {
+                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
+                         CameraLabels* labels) {
   Frame f(spec, world_from_optical, world, lights, segment_hint);
   f.aim();
   rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
+  if (labels) labels->reset(f.k.width, f.k.height);
   const RayContext ctx = world.prepare(world_from_optical.t, kRange, segment_hint);  // with the object bins
   for (int v = 0; v < f.k.height; ++v) {
     for (int u = 0; u < f.k.width; ++u) {
       const Vec3 d = f.ray(u, v);
       Hit hit;
       const bool found = world.raycast(ctx, world_from_optical.t, d, kRange, &hit);
+      const size_t i = static_cast<size_t>(v) * f.k.width + u;
+      if (labels) put_label(labels, i, found, hit, f.optical[i]);
       f.expose(f.radiance(found, hit, d), rng.bounded_normal(), rgb->data() + (static_cast<size_t>(v) * f.k.width + u) * 3);
     }
   }
@@ -555,10 +577,11 @@ void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical,
 
 void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
                    const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
-                   int* static_casts, bool fans) {
+                   int* static_casts, bool fans, CameraLabels* labels) {
   Frame f(spec, world_from_optical, world, lights, segment_hint);
   f.aim();
   rgb->resize(static_cast<size_t>(f.k.width) * f.k.height * 3);
+  if (labels) labels->reset(f.k.width, f.k.height);
   thread_local std::vector<StaticSample> samples;
   thread_local std::vector<uint8_t> state;
   Lattice lattice(f, &samples, &state, fans);
@@ -607,6 +630,12 @@ void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const
     const Hit& hit = object ? hits[i] : static_cast<const Hit&>(s);
     f.expose(f.radiance(object || s.hit, hit, f.dirs[i]), z[i], out + i * 3);
   }
+  if (labels)  // a pass of its own, so the shading loop above is the same code with or without labels
+    for (size_t i = 0; i < n; ++i) {
+      const bool object = found[i];
+      put_label(labels, i, object || static_hits[i].hit, object ? hits[i] : static_cast<const Hit&>(static_hits[i]),
+                f.optical[i]);
+    }
 }
 
 std::vector<CameraView> camera_check_views(const World& w, double start_x, double start_y, double start_yaw) {

@@ -39,6 +39,16 @@ struct Spot {
 // and the headlights). Both renderers leave such spots out.
 bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
 
+// Per-pixel ground truth of one frame, from the very hits its pixels were
+// shaded with (the lattice renderer's filled pixels carry their filled
+// hits), so a label never disagrees with the image it belongs to.
+struct CameraLabels {
+  int width = 0, height = 0;
+  std::vector<uint8_t> cls;  // (height, width) Material id; 0 (None) where the ray met nothing: sky, a portal, > 400 m
+  std::vector<float> depth;  // (height, width) optical z of the hit (m, along the camera axis); 0 where cls is 0
+  void reset(int w, int h);  // sized, every pixel nothing hit
+};
+
 // Renders (height, width, 3) 8-bit RGB into *rgb. Objects
 // (boxes, spheres, cylinders) are ray cast at every pixel. The static scene
 // (terrain, pile, tunnel) is cast exactly on a lattice of 8 x 8 pixel blocks
@@ -53,14 +63,17 @@ bool spot_behind_camera(const Spot& s, const Pose& world_from_optical);
 // terrain and pile each exact cast starts where the nearest cast pixel
 // below it in its column bounds its first hit; false casts from the camera
 // (the same image; the tests hold the two equal).
+// *labels (optional) receives the frame's CameraLabels; asking for them
+// changes neither the image nor the noise drawn.
 void render_camera(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
                    const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
-                   int* static_casts = nullptr, bool fans = true);
+                   int* static_casts = nullptr, bool fans = true, CameraLabels* labels = nullptr);
 // The same image with the full ray cast at every pixel: the reference for
 // the tests and the benchmark. Both draw the sensor noise in the same order,
 // so where their hits agree their pixels are identical.
 void render_camera_exact(const CameraSpec& spec, const Pose& world_from_optical, const World& world,
-                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb);
+                         const std::vector<Spot>& lights, int segment_hint, Rng& rng, std::vector<uint8_t>* rgb,
+                         CameraLabels* labels = nullptr);
 
 // How two RGB images of one size differ, per pixel by the largest channel
 // difference: its mean (8-bit levels) and the share of pixels above

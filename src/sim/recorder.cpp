@@ -8,7 +8,7 @@ struct TopicInfo {
   const char* name;
   const char* type;
 };
-constexpr TopicInfo kTopics[kTopicCount + 1] = {
+constexpr TopicInfo kTopics[kTopicCount + 3] = {
     {"/sensors/lidar_front/points", "sensor_msgs/msg/PointCloud2"},
     {"/sensors/lidar_rear/points", "sensor_msgs/msg/PointCloud2"},
     {"/sensors/camera_front/image/compressed", "sensor_msgs/msg/CompressedImage"},
@@ -25,6 +25,8 @@ constexpr TopicInfo kTopics[kTopicCount + 1] = {
     {"/task/prompt", "std_msgs/msg/String"},
     {"/ground_truth/bev", "sensor_msgs/msg/Image"},
     {"/ground_truth/events", "std_msgs/msg/String"},  // kEvents
+    {"/ground_truth/camera_front/labels", "sensor_msgs/msg/Image"},  // kLabelsFront
+    {"/ground_truth/camera_rear/labels", "sensor_msgs/msg/Image"},   // kLabelsRear
 };
 
 }  // namespace
@@ -32,11 +34,12 @@ constexpr TopicInfo kTopics[kTopicCount + 1] = {
 const char* topic_name(int topic) { return kTopics[topic].name; }
 const char* topic_type(int topic) { return kTopics[topic].type; }
 
-Recorder::Recorder(const std::string& path, io::WriterOptions options, bool events) {
+Recorder::Recorder(const std::string& path, io::WriterOptions options, bool events, bool camera_labels) {
   if (path.empty()) return;
   writer_ = std::make_unique<io::McapWriter>(path, options);
-  for (int t = 0; t < kTopicCount + (events ? 1 : 0); ++t)
-    channels_[t] = io::add_ros2_channel(*writer_, kTopics[t].name, kTopics[t].type);
+  for (int t = 0; t < kTopicCount + 3; ++t)
+    if (t < kTopicCount || (t == kEvents && events) || (t > kEvents && camera_labels))
+      channels_[t] = io::add_ros2_channel(*writer_, kTopics[t].name, kTopics[t].type);
 }
 
 void Recorder::flush(uint64_t up_to_ns) {

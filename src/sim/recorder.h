@@ -29,6 +29,10 @@ enum Topic : int {
 // closed-loop sessions (a Recorder built with events = true), never in the
 // datasets, whose channels stay the kTopicCount above.
 inline constexpr int kEvents = kTopicCount;
+// /ground_truth/camera_{front,rear}/labels (sensor_msgs/msg/Image, 16UC2,
+// docs/sim.md "Camera labels"): recorded only when SimOptions::camera_labels
+// asks (a Recorder built with camera_labels = true), after kEvents.
+inline constexpr int kLabelsFront = kTopicCount + 1, kLabelsRear = kTopicCount + 2;
 const char* topic_name(int topic);
 const char* topic_type(int topic);
 
@@ -40,8 +44,9 @@ struct Outage {
 class Recorder {
  public:
   using Payload = std::shared_ptr<const std::vector<uint8_t>>;
-  // path "" = no file; events adds the kEvents channel after the others.
-  Recorder(const std::string& path, io::WriterOptions options, bool events = false);
+  // path "" = no file; events adds the kEvents channel after the others,
+  // camera_labels the two label channels after those.
+  Recorder(const std::string& path, io::WriterOptions options, bool events = false, bool camera_labels = false);
   void set_outage(Outage o) { outage_ = o; }
   // Queues an encoded message; stamp is the header stamp (acquisition time).
   // Returns the encoded bytes, or nullptr when the outage suppressed it.
@@ -70,7 +75,7 @@ class Recorder {
     Payload data;
   };
   std::unique_ptr<io::McapWriter> writer_;  // null: no file
-  uint16_t channels_[kTopicCount + 1] = {};
+  uint16_t channels_[kTopicCount + 3] = {};
   std::map<std::tuple<uint64_t, uint64_t>, Pending> queue_;
   uint64_t order_ = 0, written_ = 0, suppressed_ = 0;
   Outage outage_;

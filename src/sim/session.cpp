@@ -229,6 +229,7 @@ class Session::Run {
   std::string missing_tf_, missing_info_;
   std::vector<LidarPoint> points_;
   std::vector<uint8_t> pixels_;
+  CameraLabels labels_;
   std::multimap<uint64_t, SimMessage> tapped_;  // by log time; equal times keep emission order
   GroundTruth truth_;
 };
@@ -255,7 +256,7 @@ Session::Run::Run(const SimOptions& options, int index, const SessionOptions& se
         io::WriterOptions w;
         w.zstd_level = -3;
         return w;
-      }(), session.tap),
+      }(), session.tap, options.camera_labels),
       ring_(kRing) {
   result_.index = index, result_.path = session.mcap_path, result_.scenario = scenario_name(scene_.scenario);
   // Recording start: a whole second in 2020-2029 from the seed, never the wall clock.
@@ -697,18 +698,45 @@ std::vector<Spot> Session::Run::lights(const Snapshot& s) const {
   return out;
 }
 
+namespace {
+
+// Camera labels (docs/sim.md "Camera labels"): 16UC2, the camera's pixel
+// grid; channel 0 the class id (Material, 0 = nothing hit), channel 1 the
+// depth (optical z) in cm, rounded, saturating at 65535 (655 m; rays end
+// at 400 m), 0 where nothing was hit. Host (little-endian) uint16.
+io::msg::Image label_image(const CameraLabels& l, const io::msg::Header& h) {
+  io::msg::Image img;
+  img.header = h;
+  img.height = static_cast<uint32_t>(l.height), img.width = static_cast<uint32_t>(l.width);
+  img.encoding = "16UC2", img.step = static_cast<uint32_t>(l.width * 4);
+  img.data.resize(static_cast<size_t>(l.height) * img.step);
+  std::vector<uint16_t> px(2 * l.cls.size());
+  for (size_t i = 0; i < l.cls.size(); ++i) {
+    px[2 * i] = l.cls[i];
+    px[2 * i + 1] = static_cast<uint16_t>(std::min(65535.0, std::max(0.0, std::round(100.0 * l.depth[i]))));
+  }
+  std::memcpy(img.data.data(), px.data(), img.data.size());
+  return img;
+}
+
+}  // namespace
+
 void Session::Run::record_camera(int which, int64_t ms) {
   auto t0 = CpuClock::now();
   CameraSpec spec = which ? preset_.camera_rear : preset_.camera_front;
   if (scene_.world.underground) spec.gain *= 1.5;  // more gain in the dark, and more noise
   const Snapshot& s = at(ms);
-  render_camera(spec, s.base * camera_mount_pose(spec.mount), scene_.world, lights(s), 0, camera_rng_[which], &pixels_);
+  render_camera(spec, s.base * camera_mount_pose(spec.mount), scene_.world, lights(s), 0, camera_rng_[which], &pixels_,
+                nullptr, true, opts_.camera_labels ? &labels_ : nullptr);
   io::msg::CompressedImage img;
   img.header = header(ns(ms), which ? "camera_rear" : "camera_front");
   img.format = "jpeg";
   img.data = io::encode_jpeg(pixels_.data(), spec.width, spec.height, spec.jpeg_quality);
   split(&t0, &result_.times.cameras);
   emit(which ? kCameraRear : kCameraFront, clocks_[which ? kCameraRear : kCameraFront], ns(ms), ns(ms), img);
+  // Ground truth: logged at the frame's stamp, never dropped, no outage
+  // (a frame the transport lost still has its labels; readers pair by stamp).
+  if (opts_.camera_labels) record(which ? kLabelsRear : kLabelsFront, ns(ms), ns(ms), label_image(labels_, img.header));
   result_.times.recording += seconds_since(t0);
 }
 

@@ -31,6 +31,11 @@ struct SimOptions {
   std::string force_missing_calibration;
   double drop_scale = 1.0;         // multiplies every stream's drop probability
   bool write_bev = true;
+  // Per-pixel class and depth of every rendered camera frame as
+  // /ground_truth/camera_{front,rear}/labels (docs/sim.md "Camera labels";
+  // `simulate --camera-labels`). Off by default: existing datasets stay
+  // byte-identical, and the labels are ~2x a frame's JPEG.
+  bool camera_labels = false;
   // The scene is sized for this long (the tunnel's length grows with it,
   // scene.cpp); 0 = duration_s. The closed loop gives the machine more time
   // than the tunnel needs, so finishing it is possible.
