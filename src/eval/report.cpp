@@ -241,6 +241,33 @@ void demo_tables(const ModelMetrics& d, std::ostringstream& md) {
      << format_fixed(number(ours, {"blur_sigma"}), 1) << " px.\n\n";
 }
 
+// The closed-loop stage (`sensvla drive` per model, scenario and fault).
+void demo_closed_loop(const ModelMetrics& d, std::ostringstream& md) {
+  if (!d.metrics->contains("closed_loop")) return;
+  const auto& c = at(d, {"closed_loop"});
+  md << "## Closed loop — the models in control of the simulated machine\n\n"
+     << c.at("episodes").get<int>() << " episode(s) of " << format_fixed(c.at("duration_s").get<double>(), 0)
+     << " s per row (seeds after the training sequences'), executor " << c.at("executor").get<std::string>()
+     << ", latency " << c.at("latency").get<std::string>()
+     << "; a camera blackout turns both cameras black from halfway to the end. Success: loading, a fill then a dump "
+        "into the truck without collision; driving, the tunnel's end without collision (docs/closed_loop.md).\n\n"
+     << "| model | scenario | faults | success | cycles | tunnel progress (m) | collisions | safety stops | nominal share "
+        "| max chunk jump (m) | report |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& r : c.at("runs")) {
+    const auto& s = r.at("summary");
+    md << "| " << r.at("model").get<std::string>() << " | " << r.at("scenario").get<std::string>() << " | "
+       << r.at("faults").get<std::string>() << " | " << format_fixed(100 * s.at("success_rate").get<double>(), 0) << " % | "
+       << format_fixed(s.at("cycles_mean").get<double>(), 2) << " | "
+       << format_fixed(s.at("tunnel_progress_m_mean").get<double>(), 1) << " | "
+       << format_fixed(s.at("collisions_mean").get<double>(), 2) << " | "
+       << format_fixed(s.at("safety_stops_mean").get<double>(), 2) << " | "
+       << format_fixed(100 * s.at("nominal_share").get<double>(), 0) << " % | "
+       << format_fixed(s.at("max_chunk_jump_mean").get<double>(), 3) << " | [report](" << r.at("report").get<std::string>()
+       << ") |\n";
+  }
+  md << "\n";
+}
+
 void demo_pictures(const ModelMetrics& d, std::ostringstream& md) {
   md << "## Pictures\n\n";
   for (const auto& p : at(d, {"pictures"})) {
@@ -320,6 +347,7 @@ std::string demo_report_markdown(const nlohmann::json& demo, const std::string& 
   std::ostringstream md;
   demo_introduction(d, md);
   demo_tables(d, md);
+  demo_closed_loop(d, md);
   demo_pictures(d, md);
   demo_data(d, md);
   demo_training(d, md);

@@ -23,6 +23,8 @@
 #include "core/format.h"
 #include "core/progress.h"
 #include "core/timer.h"
+#include "closed_loop/drive.h"
+#include "closed_loop/report.h"
 #include "data/dataset.h"
 #include "eval/bootstrap.h"
 #include "eval/evaluator.h"
@@ -52,6 +54,8 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 8;
     s.viz_every = 4;
     s.eval_stride = 5;
+    s.drive_episodes = 2;
+    s.drive_duration_s = 40;
   } else if (name == "full") {
     s.loading_sequences = s.driving_sequences = 20;
     s.val_per_group = 3;
@@ -65,6 +69,8 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 64;
     s.viz_every = 2;
     s.eval_stride = 4;
+    s.drive_episodes = 5;
+    s.drive_duration_s = 60;
   } else if (name == "smoke") {  // the pipeline's own test: every stage, minutes not tens of minutes
     s.loading_sequences = s.driving_sequences = 3;
     s.val_per_group = 1;
@@ -76,6 +82,8 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 2;
     s.viz_every = 4;
     s.eval_stride = 2;
+    s.drive_episodes = 1;
+    s.drive_duration_s = 8;
   } else {
     throw_bad_input("--scale: \"" + name + "\", expected quick, full or smoke");
   }
@@ -134,7 +142,8 @@ nlohmann::json scale_json(const DemoScale& s) {
           {"duration_s", s.duration_s},
           {"bev_steps", s.bev_steps},                 {"train_steps", s.train_steps},
           {"val_every", s.val_every},                 {"val_batches", s.val_batches},
-          {"viz_every", s.viz_every},                 {"eval_stride", s.eval_stride}};
+          {"viz_every", s.viz_every},                 {"eval_stride", s.eval_stride},
+          {"drive_episodes", s.drive_episodes},       {"drive_duration_s", s.drive_duration_s}};
 }
 
 // Prepares OUT: refuses a non-empty directory that is not a demo's, empties a previous demo.
@@ -353,6 +362,44 @@ void draw_pictures(DemoRun& run) {
   run.doc["pictures"] = pictures;
 }
 
+
+// 9: the closed loop (`sensvla drive`): each model drives a few loading and
+// driving episodes in the simulator, with every sensor and with a camera
+// blackout from halfway; the test seeds are beyond the training sequences'.
+void drive_models(DemoRun& run) {
+  nlohmann::json runs = nlohmann::json::array();
+  const double half = run.scale.drive_duration_s / 2;
+  const std::string blackout = "cameras:black@" + format_fixed(half, 0);
+  for (const char* model : kModels) {
+    const std::string checkpoint = run.doc["eval"][model]["checkpoint"].get<std::string>();
+    for (const char* scenario : {"loading", "driving"}) {
+      for (const std::string& faults : {std::string(), blackout}) {
+        loop::DriveOptions o;
+        o.policy = checkpoint;
+        o.scenario = scenario;
+        o.episodes = run.scale.drive_episodes;
+        o.duration_s = run.scale.drive_duration_s;
+        o.seed = 1000 + run.options.seed;
+        o.faults = faults;
+        o.record = false;  // the pictures and tables, not an MCAP per episode
+        const std::string name = std::string(model) + "_" + scenario + (faults.empty() ? "" : "_camera_blackout");
+        o.out_dir = (run.out / "closed_loop" / name).string();
+        ProgressOptions po;
+        po.unit = "sim-s";
+        po.quiet = run.options.quiet;
+        Progress bar("drive " + name, static_cast<int64_t>(o.episodes * o.duration_s), po);
+        const loop::DriveResult r = loop::drive(o, [&](double sec) { bar.advance(static_cast<int64_t>(sec + 0.5)); });
+        bar.finish();
+        loop::write_drive_outputs(r, o.out_dir);
+        runs.push_back({{"model", model}, {"scenario", scenario}, {"faults", faults.empty() ? "none" : faults},
+                        {"summary", loop::summary_json(r.episodes)}, {"report", "closed_loop/" + name + "/report.md"}});
+      }
+    }
+  }
+  run.doc["closed_loop"] = {{"episodes", run.scale.drive_episodes}, {"duration_s", run.scale.drive_duration_s},
+                            {"executor", "receding"}, {"latency", "fixed:120"}, {"runs", runs}};
+}
+
 }  // namespace
 
 nlohmann::json run_demo(const DemoOptions& options) {
@@ -376,7 +423,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
   run.doc = {{"scale", scale.name}, {"scale_settings", scale_json(scale)}, {"out", run.out.string()},
              {"machine", machine_json()}, {"date", today()}, {"seed", options.seed}, {"config", run.config.name}};
 
-  StageRunner stages(9);
+  StageRunner stages(scale.drive_episodes > 0 ? 10 : 9);
   stages.run("simulate",
              std::to_string(scale.loading_sequences) + " loading + " + std::to_string(scale.driving_sequences) +
                  " driving sequences of " + format_fixed(scale.duration_s, 0) + " s",
@@ -393,6 +440,11 @@ nlohmann::json run_demo(const DemoOptions& options) {
   stages.run("eval", "both models on the test split, every ablation, predictions saved",
              [&] { evaluate_models(run); });
   stages.run("pictures", "BEV + camera views with both paths; per-sequence traces", [&] { draw_pictures(run); });
+  if (scale.drive_episodes > 0)
+    stages.run("closed_loop",
+               std::to_string(scale.drive_episodes) + " episode(s) of " + format_fixed(scale.drive_duration_s, 0) +
+                   " s per model, scenario and fault (none, camera blackout from halfway)",
+               [&] { drive_models(run); });
   const std::string report = (run.out / "report.md").string();
   stages.run("report", "report.md", [&] {
     run.doc["stages"] = stages.stages_json();

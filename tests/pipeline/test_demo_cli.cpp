@@ -29,13 +29,14 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto doc = nlohmann::json::parse(r.out);
   EXPECT_EQ(doc["scale"], "smoke");
-  ASSERT_EQ(doc["stages"].size(), 9u);
+  ASSERT_EQ(doc["stages"].size(), 10u);
   ASSERT_EQ(doc["findings"].size(), 3u);
 
   const std::string report = read_bytes(out + "/report.md");
   for (const char* needle : {"## Table I", "## Table II", "| no-bev |", "| loading | Δ vs baseline |",
                              "Discard report", "## Time per stage", "v_x RMSE on the loading group",
-                             "test sequences (1 of each group: every figure of this report)", "LoRA trained in steps"})
+                             "test sequences (1 of each group: every figure of this report)", "LoRA trained in steps",
+                             "## Closed loop", "| sensvla | loading | none |", "| baseline | driving | cameras:black@4 |"})
     EXPECT_NE(report.find(needle), std::string::npos) << needle;
   for (const auto& f : doc["findings"]) {
     const std::string verdict = "**" + f["verdict"].get<std::string>() + "**";
@@ -49,6 +50,14 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
     EXPECT_NE(report.find("](" + p["file"].get<std::string>() + ")"), std::string::npos);
   }
   EXPECT_TRUE(fs::exists(out + "/bev/encoder.safetensors"));
+  // The closed-loop stage: each model, scenario and fault, a report and its pictures, no episode MCAPs.
+  ASSERT_EQ(doc["closed_loop"]["runs"].size(), 8u);
+  for (const auto& r : doc["closed_loop"]["runs"]) {
+    const std::string dir = out + "/" + fs::path(r["report"].get<std::string>()).parent_path().string();
+    EXPECT_TRUE(fs::exists(dir + "/closed_loop.json")) << dir;
+    EXPECT_TRUE(fs::exists(dir + "/episode_000_top.png")) << dir;
+    EXPECT_FALSE(fs::exists(dir + "/episode_000.mcap")) << dir;
+  }
   EXPECT_TRUE(fs::exists(out + "/train/sensvla/loss.png"));
   // Scored on the test split: the held-out tail of each group, none of it trained or validated on.
   EXPECT_EQ(doc["data"]["sequences_by_split"]["test"], 2);
