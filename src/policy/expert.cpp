@@ -2,6 +2,7 @@
 // constructors, then the forward (see expert.h for the diagram).
 #include "policy/expert.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -132,7 +133,8 @@ std::vector<std::pair<int, double>> ActionExpertImpl::gate_values() {
 std::vector<double> BevAttentionProbe::share() const {
   std::vector<double> out;
   for (size_t i = 0; i < mass.size(); ++i)
-    out.push_back(rows[i] > 0 ? mass[i] / double(rows[i]) : std::numeric_limits<double>::quiet_NaN());
+    // Clamped: a float32 softmax row may sum to 1 + 1e-7.
+    out.push_back(rows[i] > 0 ? std::clamp(mass[i] / double(rows[i]), 0.0, 1.0) : std::numeric_limits<double>::quiet_NaN());
   return out;
 }
 

@@ -17,6 +17,12 @@ if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures AND TARGET sensvla)
   target_include_directories(test_evaluator PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
   add_dependencies(test_evaluator sensvla)
 endif()
+# The evaluator's diagnostics (gates, BEV attention shares, per-phase errors) on tiny checkpoints.
+if(TARGET sensvla_eval_run AND TARGET sensvla_data_fixtures)
+  sensvla_test(test_eval_diagnostics TORCH SOURCES test_eval_diagnostics.cpp
+    DEPS sensvla_eval_run sensvla_data_fixtures LABELS unit TIMEOUT 300)
+  target_include_directories(test_eval_diagnostics PRIVATE ${CMAKE_SOURCE_DIR}/tests/data ${CMAKE_SOURCE_DIR}/tests/policy)
+endif()
 # Qualitative pictures (eval/qualitative.h): the drawing checked pixel by
 # pixel on hand-made scenes; VizSession and `sensvla viz` on fixture recordings.
 if(TARGET sensvla_eval_run)
