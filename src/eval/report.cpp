@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/format.h"
 #include "eval/bootstrap.h"
+#include "eval/diagnostics.h"
 #include "eval/metrics.h"
 
 namespace sensvla::eval {
@@ -347,6 +348,8 @@ std::string demo_report_markdown(const nlohmann::json& demo, const std::string& 
   std::ostringstream md;
   demo_introduction(d, md);
   demo_tables(d, md);
+  md << diagnostics_markdown({{"baseline", "eval/baseline/metrics.json", &at(d, {"eval", "baseline"})},
+                              {"sensvla", "eval/sensvla/metrics.json", &at(d, {"eval", "sensvla"})}});
   demo_closed_loop(d, md);
   demo_pictures(d, md);
   demo_data(d, md);
