@@ -1,6 +1,7 @@
 if(TARGET sensvla_eval)
   sensvla_test(test_eval_metrics SOURCES test_metrics.cpp DEPS sensvla_eval LABELS unit)
   sensvla_test(test_eval_bootstrap SOURCES test_bootstrap.cpp DEPS sensvla_eval LABELS unit)
+  sensvla_test(test_eval_diagnostics_report SOURCES test_diagnostics_report.cpp DEPS sensvla_eval LABELS unit)
 endif()
 # Phase groups from prompts against simulator sessions; the phase split of the metrics.
 if(TARGET sensvla_eval AND TARGET sensvla_sim)
