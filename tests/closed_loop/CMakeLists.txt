@@ -13,7 +13,12 @@ sensvla_test(test_closed_loop_model TORCH SOURCES test_drive_model.cpp
 if(TARGET sensvla_dds)
   sensvla_test(test_serve SOURCES test_serve.cpp DEPS sensvla_closed_loop LABELS slow)
   target_include_directories(test_serve PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  # A tiny random checkpoint served live (deadline misses asserted only on an idle machine).
+  sensvla_test(test_serve_model TORCH SOURCES test_serve_model.cpp
+               DEPS sensvla_closed_loop sensvla_policy sensvla_lidar sensvla_vlm LABELS slow)
+  target_include_directories(test_serve_model PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   if(TARGET sensvla)
     add_dependencies(test_serve sensvla)
+    add_dependencies(test_serve_model sensvla)
   endif()
 endif()

@@ -33,7 +33,7 @@ inline constexpr int kRoundTrip = 101, kBigCloud = 102, kMalformed = 103, kTyped
                      kIsolationA = 106, kIsolationB = 107, kLifetimes = 108, kCallbackThrows = 109, kBigEndian = 110,
                      kTypedReader = 111, kSharedMemory = 112;
 inline constexpr int kCliRoundTrip = 140, kCliStop = 141, kCliLoop = 142;
-inline constexpr int kServeCycle = 150, kServeRestart = 151;  // tests/closed_loop/test_serve.cpp
+inline constexpr int kServeCycle = 150, kServeRestart = 151, kServeModel = 152;  // tests/closed_loop/test_serve*.cpp
 inline constexpr int kCycloneToUs = 160, kUsToCyclone = 161, kCommands = 162, kCycloneStream = 163,
                      kRecordInterop = 164;
 }  // namespace domains
