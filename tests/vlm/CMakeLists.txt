@@ -5,6 +5,9 @@ if(TARGET sensvla)
   sensvla_test(test_vlm_cli SOURCES test_vlm_cli.cpp DEPS nlohmann_json::nlohmann_json LABELS unit)
   add_dependencies(test_vlm_cli sensvla)
   target_link_libraries(test_vlm_cli PRIVATE sensvla_io)  # test pictures for `vlm forward`
+  sensvla_test(test_pretrain_vision_cli TORCH SOURCES test_pretrain_vision_cli.cpp
+    DEPS sensvla_vlm nlohmann_json::nlohmann_json LABELS unit)
+  add_dependencies(test_pretrain_vision_cli sensvla)
 endif()
 # LoRA adapter files against Hugging Face peft (reference Python; skips without it).
 sensvla_test(test_peft_interop TORCH SOURCES test_peft_interop.cpp DEPS sensvla_vlm LABELS interop)
