@@ -6,6 +6,7 @@
 // and prints its report (--json: one JSON document on stdout after the
 // status lines).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -44,6 +45,8 @@ void run(Args& a) {
   if (a.checkpoint.empty() == a.policy.empty()) throw_bad_input("serve: give one of --checkpoint DIR or --policy expert|zero");
   if (!a.policy.empty() && a.policy != "expert" && a.policy != "zero")
     throw_bad_input("serve: --policy must be expert or zero, got '" + a.policy + "' (a checkpoint is --checkpoint DIR)");
+  if (!a.checkpoint.empty() && !std::filesystem::is_regular_file(a.checkpoint + "/state.json"))
+    throw_bad_input("serve: --checkpoint " + a.checkpoint + ": expected a checkpoint directory with state.json");
   a.serve.policy = a.checkpoint.empty() ? a.policy : a.checkpoint;
   a.serve.executor = runtime::parse_executor_kind(a.executor);
   a.serve.participant.transport = dds::parse_transport(a.transport);

@@ -201,6 +201,20 @@ TEST(ClosedLoopHarness, DriveCommandRefusesBadInputWithExitTwo) {
   EXPECT_NE(help.out.find("--executor"), std::string::npos);
 }
 
+TEST(ClosedLoopHarness, ServeAndSimulatedBridgeRefuseBadInputWithExitTwo) {
+  using sensvla::testing::run;
+  const std::string bin = sensvla::testing::sensvla_binary();
+  for (const std::string args :
+       {"serve --checkpoint /no/such/dir", "serve --policy foo", "serve --policy expert --executor x",
+        "serve --policy zero --domain 999", "bridge --simulate --scenario mining",
+        "bridge --simulate --faults cameras:melt@1"}) {
+    const auto r = run("timeout 30 " + bin + " " + args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << args;
+  }
+}
+
 TEST(ClosedLoopHarness, DriveCommandJsonIsTheDocument) {
   const auto r = sensvla::testing::run(sensvla::testing::sensvla_binary() +
                                        " drive --policy zero --scenario driving --duration 4 --quiet --json");
