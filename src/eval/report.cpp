@@ -205,7 +205,11 @@ void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
      << "`, seed " << at(d, {"seed"}).get<uint64_t>() << ".\n\n"
      << "Everything here is produced by `sensvla demo --scale " << scale
      << "` from nothing but the simulator: the data are simulated, the Qwen3-VL base is a *random* tiny "
-        "checkpoint (no pretrained weights can be downloaded on this machine; the tokenizer is the real Qwen3 one), "
+        "checkpoint (no pretrained weights can be downloaded on this machine; the tokenizer is the real Qwen3 one)"
+     << (d.metrics->contains("vision") ? " whose vision tower is then pretrained here on the simulator's camera labels "
+                                          "(class and depth per pixel) and frozen, as the paper freezes Qwen3-VL's"
+                                        : "")
+     << ", "
         "the PointPillars encoder is pretrained here on the simulator's ground-truth BEV maps, and both policies are "
         "trained with the `tiny` config. The numbers show the pipeline working and the effect of the lidar pathway "
         "on this data; they are not the paper's model.\n\n";
@@ -311,6 +315,15 @@ void demo_training(const ModelMetrics& d, std::ostringstream& md) {
      << bev.at("steps").get<int64_t>() << " steps; validation occupancy IoU "
      << optional_figure(bev.at("val").at("occupancy_iou")) << ", mean class IoU "
      << optional_figure(bev.at("val").at("mean_iou")) << ".\n\n";
+  if (d.metrics->contains("vision")) {
+    const auto& v = at(d, {"vision"});
+    md << "## Vision-tower pretraining\n\n"
+       << v.at("steps").get<int64_t>() << " steps on the camera labels (`sensvla pretrain-vision`, docs/vlm.md); "
+       << "validation token mIoU " << optional_figure(v.at("val_before").at("mean_iou")) << " before, "
+       << optional_figure(v.at("val").at("mean_iou")) << " after; depth MAE "
+       << optional_figure(v.at("val_before").at("depth_mae_m")) << " m before, "
+       << optional_figure(v.at("val").at("depth_mae_m")) << " m after.\n\n";
+  }
   md << "## Training\n\n| model | steps | LoRA trained in steps | final loss | best validation Agg | samples/s | seconds |\n"
         "|---|---:|---:|---:|---:|---:|---:|\n";
   for (const char* model : {"baseline", "sensvla"}) {

@@ -35,6 +35,7 @@
 #include "sim/simulator.h"
 #include "train/trainer.h"
 #include "vlm/random_checkpoint.h"
+#include "vlm/vision_pretrain.h"
 
 namespace sensvla::pipeline {
 namespace fs = std::filesystem;
@@ -54,6 +55,7 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 8;
     s.viz_every = 4;
     s.eval_stride = 5;
+    s.vision_steps = 200;
     s.drive_episodes = 2;
     s.drive_duration_s = 40;
   } else if (name == "full") {
@@ -69,6 +71,7 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 64;
     s.viz_every = 2;
     s.eval_stride = 4;
+    s.vision_steps = 800;
     s.drive_episodes = 5;
     s.drive_duration_s = 60;
   } else if (name == "smoke") {  // the pipeline's own test: every stage, minutes not tens of minutes
@@ -82,6 +85,7 @@ DemoScale demo_scale(const std::string& name) {
     s.val_batches = 2;
     s.viz_every = 4;
     s.eval_stride = 2;
+    s.vision_steps = 6;
     s.drive_episodes = 1;
     s.drive_duration_s = 8;
   } else {
@@ -143,6 +147,7 @@ nlohmann::json scale_json(const DemoScale& s) {
           {"bev_steps", s.bev_steps},                 {"train_steps", s.train_steps},
           {"val_every", s.val_every},                 {"val_batches", s.val_batches},
           {"viz_every", s.viz_every},                 {"eval_stride", s.eval_stride},
+          {"vision_steps", s.vision_steps},
           {"drive_episodes", s.drive_episodes},       {"drive_duration_s", s.drive_duration_s}};
 }
 
@@ -219,6 +224,7 @@ void simulate(DemoRun& run) {
     so.scenario = scenario;
     so.duration_s = run.scale.duration_s;
     so.seed = run.options.seed * 2 + (loading ? 0 : 1);
+    so.camera_labels = run.scale.vision_steps > 0;  // the vision tower's pretraining targets
     sim::validate(so);
     const int sequences = loading ? run.scale.loading_sequences : run.scale.driving_sequences;
     ProgressOptions po;
@@ -263,6 +269,23 @@ void make_vlm(DemoRun& run) {
   ro.tokenizer_json = run.tokenizer;
   auto info = vlm::write_random_checkpoint(run.vlm_dir, vlm::tiny_qwen3vl_config(run.config.vlm.n_layers), ro);
   run.doc["vlm"] = {{"dir", run.vlm_dir}, {"parameters", info.parameters}, {"random", true}};
+  run.config.vlm.checkpoint = run.vlm_dir;
+}
+
+// 3b: the vision tower pretrained on the simulator's camera labels (class
+// and depth per pixel), standing in for web-scale pretraining; both models
+// then freeze it as the paper freezes Qwen3-VL's.
+void pretrain_vision(DemoRun& run) {
+  vlm::PretrainVisionOptions vo;
+  vo.data_dir = run.data_dir;
+  vo.vlm_dir = run.vlm_dir;
+  vo.out_dir = (run.out / "vlm_vision").string();
+  vo.split_file = run.split_file;
+  vo.steps = run.scale.vision_steps;
+  vo.seed = run.options.seed;
+  vo.quiet = run.options.quiet;
+  run.doc["vision"] = vlm::pretrain_vision(vo);
+  run.vlm_dir = vo.out_dir;
   run.config.vlm.checkpoint = run.vlm_dir;
 }
 
@@ -423,7 +446,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
   run.doc = {{"scale", scale.name}, {"scale_settings", scale_json(scale)}, {"out", run.out.string()},
              {"machine", machine_json()}, {"date", today()}, {"seed", options.seed}, {"config", run.config.name}};
 
-  StageRunner stages(scale.drive_episodes > 0 ? 10 : 9);
+  StageRunner stages(9 + (scale.vision_steps > 0) + (scale.drive_episodes > 0));
   stages.run("simulate",
              std::to_string(scale.loading_sequences) + " loading + " + std::to_string(scale.driving_sequences) +
                  " driving sequences of " + format_fixed(scale.duration_s, 0) + " s",
@@ -431,6 +454,9 @@ nlohmann::json run_demo(const DemoOptions& options) {
   stages.run("index", "sync, discard report and a train/val/test split with both task groups in val and test",
              [&] { index_dataset(run); });
   stages.run("vlm", "a random tiny Qwen3-VL checkpoint with the real Qwen3 tokenizer", [&] { make_vlm(run); });
+  if (scale.vision_steps > 0)
+    stages.run("vision", std::to_string(scale.vision_steps) + " steps of vision-tower pretraining on the camera labels",
+               [&] { pretrain_vision(run); });
   stages.run("bev", std::to_string(scale.bev_steps) + " steps of PointPillars pretraining on /ground_truth/bev",
              [&] { pretrain_bev(run); });
   const std::string steps =

@@ -47,6 +47,7 @@ struct DemoScale {
   int64_t val_batches = 0;
   int64_t viz_every = 1;    // trace every N-th kept tick
   int64_t eval_stride = 1;  // evaluate every N-th validation sample
+  int64_t vision_steps = 0;  // vision-tower pretraining on the camera labels (0: the tower stays random)
   int drive_episodes = 0;    // closed loop: episodes per model, scenario and fault (0: no closed-loop stage)
   double drive_duration_s = 0;
 };

@@ -29,14 +29,14 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto doc = nlohmann::json::parse(r.out);
   EXPECT_EQ(doc["scale"], "smoke");
-  ASSERT_EQ(doc["stages"].size(), 10u);
+  ASSERT_EQ(doc["stages"].size(), 11u);
   ASSERT_EQ(doc["findings"].size(), 3u);
 
   const std::string report = read_bytes(out + "/report.md");
   for (const char* needle : {"## Table I", "## Table II", "| no-bev |", "| loading | Δ vs baseline |",
                              "Discard report", "## Time per stage", "v_x RMSE on the loading group",
                              "test sequences (1 of each group: every figure of this report)", "LoRA trained in steps",
-                             "## Closed loop", "| sensvla | loading | none |", "| baseline | driving | cameras:black@4 |"})
+                             "## Closed loop", "## Vision-tower pretraining", "| sensvla | loading | none |", "| baseline | driving | cameras:black@4 |"})
     EXPECT_NE(report.find(needle), std::string::npos) << needle;
   for (const auto& f : doc["findings"]) {
     const std::string verdict = "**" + f["verdict"].get<std::string>() + "**";
@@ -50,6 +50,9 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
     EXPECT_NE(report.find("](" + p["file"].get<std::string>() + ")"), std::string::npos);
   }
   EXPECT_TRUE(fs::exists(out + "/bev/encoder.safetensors"));
+  // Both models train on the pretrained vision tower.
+  EXPECT_TRUE(fs::exists(out + "/vlm_vision/model.safetensors"));
+  EXPECT_EQ(doc["vision"]["steps"], 6);
   // The closed-loop stage: each model, scenario and fault, a report and its pictures, no episode MCAPs.
   ASSERT_EQ(doc["closed_loop"]["runs"].size(), 8u);
   for (const auto& r : doc["closed_loop"]["runs"]) {
