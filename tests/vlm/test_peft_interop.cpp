@@ -143,6 +143,9 @@ Errors compare(const std::map<std::string, torch::Tensor>& ours, const std::stri
     if (ours.at(name).sizes() != theirs.sizes()) continue;
     double err = rel_error(ours.at(name), theirs);
     EXPECT_LE(err, kTolerance) << what << ": " << name;
+    // Per tensor, for the parity figures: the absolute error beside the scale it is judged against.
+    std::printf("%s: %s max |ours - theirs| %.2e, max |theirs| %.2e\n", what.c_str(), name.c_str(),
+                max_abs(ours.at(name).to(torch::kFloat32) - theirs), max_abs(theirs));
     double& slot = name.rfind("hidden_states.", 0) == 0 ? e.hidden_states : name == "state_mlp" ? e.state : e.base;
     slot = std::max(slot, err);
   }
