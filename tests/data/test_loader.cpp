@@ -28,6 +28,7 @@ class LoaderTest : public ::testing::Test {
     o.dir = dir_.path();
     o.quiet = true;
     o.config.val_fraction = 0;
+    o.config.test_fraction = 0;  // every sequence trains: the counts below are the whole fixture's
     dataset_ = std::make_unique<Dataset>(o);
     stats_ = std::make_shared<const NormStats>(dataset_->compute_stats());
   }

@@ -253,7 +253,7 @@ TEST(DdsCli, BadInputIsExitTwoWithOneLine) {
     std::string args, error;
   };
   const std::vector<Case> cases = {
-      {"bridge --simulate" + lo, "bridge --simulate: not available yet"},
+      {"bridge --simulate --scenario mining" + lo, "--scenario must be loading or driving"},
       {"bridge" + lo, "bridge: give --mcap FILE"},
       {"bridge --mcap " + dir.file("not.mcap") + lo, "not an MCAP file"},
       {"bridge --mcap " + dir.file("missing.mcap") + lo, "missing.mcap"},
