@@ -2,6 +2,7 @@
 #include "eval/bootstrap.h"
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -248,11 +249,23 @@ std::string table2_interval_markdown(const std::vector<ModelMetrics>& models, co
   return s.str();
 }
 
+size_t SequenceBootstrap::smallest_group() const {
+  std::map<std::string, size_t> count;
+  for (const auto& g : groups_) ++count[g];
+  size_t fewest = count.empty() ? 0 : names_.size();
+  for (const auto& [group, n] : count) fewest = std::min(fewest, n);
+  return fewest;
+}
+
 namespace {
 
 nlohmann::json finding(const SequenceBootstrap& boot, const std::string& claim, const Interval& difference,
-                       const std::string& numbers) {
-  const Verdict v = verdict_below_zero(difference);
+                       std::string numbers) {
+  // With a single test sequence in a group the resamples cannot vary and
+  // the "interval" is a point: no finding can be decided from it.
+  const bool decidable = boot.smallest_group() >= 2;
+  const Verdict v = decidable ? verdict_below_zero(difference) : Verdict::NotDistinguishable;
+  if (!decidable) numbers += "; a task group has a single test sequence, so the interval carries no uncertainty";
   return {{"claim", claim},
           {"verdict", verdict_name(v, boot.options().level)},
           {"holds", v == Verdict::Holds},

@@ -77,6 +77,9 @@ class SequenceBootstrap {
 
   Interval interval(const Quantity& quantity) const;
   size_t sequences() const { return names_.size(); }
+  // Fewest test sequences any task group has: resampling within a group of
+  // one cannot vary it, so below 2 the intervals carry no uncertainty.
+  size_t smallest_group() const;
   const BootstrapOptions& options() const { return options_; }
   bool has(size_t model, const std::string& ablation) const;
 

@@ -124,3 +124,30 @@ TEST(Bootstrap, ModelsOnOtherSequencesOrWithoutSumsAreRefused) {
 
 }  // namespace
 }  // namespace sensvla::eval
+
+namespace sensvla::eval {
+namespace {
+
+TEST(Bootstrap, OneTestSequenceInAGroupDecidesNoFinding) {
+  // Two sequences: one loading, one driving. sensVLA (b) is far better, but
+  // a group of one cannot be resampled, so the interval is a point.
+  std::mt19937_64 rng(3);
+  const auto a = synthetic_eval({1.0, 1.0}, 1.0, rng), b = synthetic_eval({1.0, 1.0}, 0.2, rng);
+  const std::vector<ModelMetrics> two = {{"baseline", "a.json", &a}, {"sensVLA", "b.json", &b}};
+  const SequenceBootstrap boot(two);
+  EXPECT_EQ(boot.smallest_group(), 1u);
+  const auto findings = paper_findings(two, boot, 0, 1);
+  ASSERT_GE(findings.size(), 1u);
+  EXPECT_EQ(findings[0]["verdict"], "not distinguishable at 95 %") << findings[0].dump();
+  EXPECT_NE(findings[0]["numbers"].get<std::string>().find("single test sequence"), std::string::npos);
+  // With two per group the same difference is decided.
+  std::mt19937_64 rng2(3);
+  const auto c = synthetic_eval({1.0, 1.0, 1.0, 1.0}, 1.0, rng2), d = synthetic_eval({1.0, 1.0, 1.0, 1.0}, 0.2, rng2);
+  const std::vector<ModelMetrics> four = {{"baseline", "c.json", &c}, {"sensVLA", "d.json", &d}};
+  const SequenceBootstrap boot4(four);
+  EXPECT_EQ(boot4.smallest_group(), 2u);
+  EXPECT_EQ(paper_findings(four, boot4, 0, 1)[0]["verdict"], "holds");
+}
+
+}  // namespace
+}  // namespace sensvla::eval
