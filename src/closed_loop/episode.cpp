@@ -265,6 +265,7 @@ class EpisodeRun {
   std::vector<double> latencies_ms_, compute_ms_, tick_us_;
   runtime::Mode mode_ = runtime::Mode::Stopped;
   size_t events_logged_ = 0;
+  int64_t accel_obs_ = -1;  // observation stamp of the plan whose acceleration is counted
   int64_t ticks_ = 0;
   io::msg::DiagnosticArray status_msg_;
   io::msg::Path path_msg_;
@@ -316,8 +317,14 @@ runtime::TickOutput EpisodeRun::tick(int64_t t) {
     r_.max_chunk_jump = std::max(r_.max_chunk_jump, b.jump_m);
     if (b.both_moving) r_.min_boundary_cosine = std::min(r_.min_boundary_cosine, b.cosine);
   }
-  if (!ex.idle() && plans_.count(ex.plan_obs_ns()))
-    r_.max_chunk_accel = std::max(r_.max_chunk_accel, chunk_acceleration(plans_[ex.plan_obs_ns()]));
+  // Once per executed plan: its acceleration does not change while it runs.
+  if (!ex.idle() && ex.plan_obs_ns() != accel_obs_) {
+    const auto it = plans_.find(ex.plan_obs_ns());
+    if (it != plans_.end()) {
+      r_.max_chunk_accel = std::max(r_.max_chunk_accel, chunk_acceleration(it->second));
+      accel_obs_ = ex.plan_obs_ns();
+    }
+  }
   log_->write("/vehicle/command", t, io::encode(out.command));
   if (out.publish_status) {
     dds::fill_status_message(controller_.status(), t, &status_msg_);
