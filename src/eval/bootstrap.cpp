@@ -109,10 +109,14 @@ const std::vector<SequenceSums>& SequenceBootstrap::sums(size_t model, const std
   return it->second;
 }
 
-Interval SequenceBootstrap::interval(const Quantity& quantity) const {
+double SequenceBootstrap::estimate(const Quantity& quantity) const {
   const std::vector<double> ones(names_.size(), 1.0);
+  return quantity(MetricView(*this, ones));
+}
+
+Interval SequenceBootstrap::interval(const Quantity& quantity) const {
   Interval out;
-  out.estimate = quantity(MetricView(*this, ones));
+  out.estimate = estimate(quantity);
   std::vector<double> values;
   values.reserve(resamples_.size());
   for (const auto& w : resamples_) {
@@ -277,29 +281,71 @@ nlohmann::json finding(const SequenceBootstrap& boot, const std::string& claim, 
 
 nlohmann::json paper_findings(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot, size_t b,
                               size_t o) {
-  nlohmann::json f = nlohmann::json::array();
+  return paper_findings(models, boot, std::vector<size_t>{b}, std::vector<size_t>{o});
+}
+
+const std::vector<PaperFinding>& paper_finding_definitions() {
+  static const std::vector<PaperFinding> all = {
+      {"sensVLA's v_x RMSE on the loading group is below the baseline's", "full",
+       [](const MetricView& v, size_t m) { return v.figure(m, "full", "loading", "vx"); }, true, "", " m/s"},
+      {"sensVLA's no-cam Δ× is below the baseline's", "no-cam",
+       [](const MetricView& v, size_t m) { return v.delta_x(m, "no-cam"); }, true, "", ""},
+      {"sensVLA's no-bev Δ× is above 1.0 (the model relies on the BEV tokens)", "no-bev",
+       [](const MetricView& v, size_t m) { return v.delta_x(m, "no-bev"); }, false, "no-bev Δ× ", ""}};
+  return all;
+}
+
+namespace {
+
+double side_mean(const PaperFinding& f, const MetricView& v, const std::vector<size_t>& side) {
+  double sum = 0;
+  for (size_t m : side) sum += f.figure(v, m);
+  return sum / double(side.size());
+}
+
+bool scored_under(const SequenceBootstrap& boot, const std::vector<size_t>& side, const std::string& ablation) {
+  for (size_t m : side)
+    if (!boot.has(m, ablation)) return false;
+  return true;
+}
+
+}  // namespace
+
+bool finding_applies(const PaperFinding& f, const SequenceBootstrap& boot, const FindingSides& sides) {
+  return scored_under(boot, sides.sensvla, f.ablation) &&
+         (!f.against_baseline || scored_under(boot, sides.baseline, f.ablation));
+}
+
+double finding_difference(const PaperFinding& f, const MetricView& v, const FindingSides& sides) {
+  const double ours = side_mean(f, v, sides.sensvla);
+  return f.against_baseline ? ours - side_mean(f, v, sides.baseline) : 1.0 - ours;
+}
+
+nlohmann::json paper_findings(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot,
+                              const std::vector<size_t>& baselines, const std::vector<size_t>& ours) {
+  if (baselines.empty() || baselines.size() != ours.size())
+    throw_bad_input("findings: " + std::to_string(baselines.size()) + " baseline and " + std::to_string(ours.size()) +
+                    " sensVLA runs, expected the same number (one of each per training seed)");
+  const FindingSides sides{baselines, ours};
+  const std::string seeds = baselines.size() > 1 ? " (mean of " + std::to_string(baselines.size()) + " training seeds)" : "";
   const std::string level = format_fixed(100 * boot.options().level, 0) + " %";
-  auto vx = [&](size_t m) { return [&, m](const MetricView& v) { return v.figure(m, "full", "loading", "vx"); }; };
-  const Interval d_vx = boot.interval([&](const MetricView& v) { return vx(o)(v) - vx(b)(v); });
-  f.push_back(finding(boot, "sensVLA's v_x RMSE on the loading group is below the baseline's", d_vx,
-                      models[o].name + " " + format_interval(boot.interval(vx(o)), 3) + " m/s vs " + models[b].name + " " +
-                          format_interval(boot.interval(vx(b)), 3) + " m/s; difference " + format_interval(d_vx, 3) +
-                          " m/s (" + level + " interval)"));
-  if (boot.has(o, "no-cam") && boot.has(b, "no-cam")) {
-    const Interval d_cam = boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-cam") - v.delta_x(b, "no-cam"); });
-    f.push_back(finding(boot, "sensVLA's no-cam Δ× is below the baseline's", d_cam,
-                        models[o].name + " " + format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-cam"); }), 3) +
-                            " vs " + models[b].name + " " +
-                            format_interval(boot.interval([&](const MetricView& v) { return v.delta_x(b, "no-cam"); }), 3) +
-                            "; difference " + format_interval(d_cam, 3)));
+  nlohmann::json out = nlohmann::json::array();
+  for (const PaperFinding& f : paper_finding_definitions()) {
+    if (!finding_applies(f, boot, sides)) continue;
+    auto side = [&](const std::vector<size_t>& list) {
+      return format_interval(boot.interval([&](const MetricView& v) { return side_mean(f, v, list); }), 3);
+    };
+    const Interval d = boot.interval([&](const MetricView& v) { return finding_difference(f, v, sides); });
+    std::string numbers = models[ours[0]].name + " " + f.label + side(ours) + f.unit;
+    if (f.against_baseline) {
+      numbers += " vs " + models[baselines[0]].name + " " + side(baselines) + f.unit + seeds + "; difference " +
+                 format_interval(d, 3) + f.unit + (f.unit.empty() ? "" : " (" + level + " interval)");
+    } else {
+      numbers += seeds;
+    }
+    out.push_back(finding(boot, f.claim, d, numbers));
   }
-  if (boot.has(o, "no-bev")) {
-    const Interval bev = boot.interval([&](const MetricView& v) { return v.delta_x(o, "no-bev"); });
-    const Interval d_bev{1.0 - bev.estimate, 1.0 - bev.high, 1.0 - bev.low};
-    f.push_back(finding(boot, "sensVLA's no-bev Δ× is above 1.0 (the model relies on the BEV tokens)", d_bev,
-                        models[o].name + " no-bev Δ× " + format_interval(bev, 3)));
-  }
-  return f;
+  return out;
 }
 
 }  // namespace sensvla::eval

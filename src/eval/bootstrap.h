@@ -76,6 +76,8 @@ class SequenceBootstrap {
   explicit SequenceBootstrap(const std::vector<ModelMetrics>& models, const BootstrapOptions& options = {});
 
   Interval interval(const Quantity& quantity) const;
+  // The quantity on every sequence once (an interval's estimate), without resampling.
+  double estimate(const Quantity& quantity) const;
   size_t sequences() const { return names_.size(); }
   // Fewest test sequences any task group has: resampling within a group of
   // one cannot vary it, so below 2 the intervals carry no uncertainty.
@@ -116,5 +118,32 @@ std::string table2_interval_markdown(const std::vector<ModelMetrics>& models, co
 // [{"claim", "verdict", "numbers", "difference": {"estimate", "low", "high"}}].
 nlohmann::json paper_findings(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot, size_t baseline,
                               size_t sensvla);
+// One of the paper's findings as the difference it rests on, negative when
+// it holds: sensVLA's figure minus the baseline's (against_baseline) or
+// 1 minus sensVLA's. Each side is a list of models (one per training seed)
+// whose figures are averaged.
+struct PaperFinding {
+  std::string claim;
+  std::string ablation;  // every model the figure is read from must have been scored under it
+  std::function<double(const MetricView&, size_t model)> figure;
+  bool against_baseline = true;
+  std::string label;     // before a side's figure in the finding's numbers
+  std::string unit;      // after it
+};
+struct FindingSides {
+  std::vector<size_t> baseline, sensvla;  // model indices of the bootstrap
+};
+// The three findings, in the paper's order.
+const std::vector<PaperFinding>& paper_finding_definitions();
+bool finding_applies(const PaperFinding& f, const SequenceBootstrap& boot, const FindingSides& sides);
+double finding_difference(const PaperFinding& f, const MetricView& v, const FindingSides& sides);
+
+// The same findings on the mean over training seeds: models[baselines[k]]
+// and models[sensvla[k]] are the two models trained with seed k, and each
+// side's figure is the mean of its runs' figures in every resample, so the
+// intervals carry the test sequences' variation for the seed-averaged
+// models (seed-to-seed spread: eval/seeds.h). One seed gives the above.
+nlohmann::json paper_findings(const std::vector<ModelMetrics>& models, const SequenceBootstrap& boot,
+                              const std::vector<size_t>& baselines, const std::vector<size_t>& sensvla);
 
 }  // namespace sensvla::eval

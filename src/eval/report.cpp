@@ -5,6 +5,8 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -13,6 +15,7 @@
 #include "eval/bootstrap.h"
 #include "eval/diagnostics.h"
 #include "eval/metrics.h"
+#include "eval/seeds.h"
 
 namespace sensvla::eval {
 namespace {
@@ -213,7 +216,12 @@ void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
         "the PointPillars encoder is pretrained here on the simulator's ground-truth BEV maps, and both policies are "
         "trained with the `tiny` config. The numbers show the pipeline working and the effect of the lidar pathway "
         "on this data; they are not the paper's model.\n\n";
+  const bool seeds = d.metrics->contains("seeds");
+  const size_t seed_count = seeds ? at(d, {"seeds", "seeds"}).size() : 1;
   md << "## Findings of the paper, checked on this run\n\n";
+  if (seeds)
+    md << "Each model is trained with " << seed_count << " seeds; a finding is decided on the mean of the "
+       << seed_count << " models of each kind (section *Across training seeds* gives the spread between seeds).\n\n";
   int n = 1;
   for (const auto& f : at(d, {"findings"})) {
     md << n++ << ". " << f.at("claim").get<std::string>() << ": **" << f.at("verdict").get<std::string>() << "** — "
@@ -223,6 +231,30 @@ void demo_introduction(const ModelMetrics& d, std::ostringstream& md) {
         "hold when it lies wholly on the other, and is not distinguishable otherwise. Intervals: percentile "
         "bootstrap over the test sequences (2,000 resamples within each task group, both models resampled "
         "together).\n";
+}
+
+// Mean ± interval across training seeds (eval/seeds.h), when there are several.
+void demo_seeds(const ModelMetrics& d, std::ostringstream& md) {
+  if (!d.metrics->contains("seeds") || !at(d, {"seeds"}).contains("summary")) return;
+  const auto& seeds = at(d, {"seeds"});
+  const auto& summary = seeds.at("summary");
+  md << "## Across training seeds\n\n"
+     << "Every model retrained with seeds";
+  std::string list;
+  for (const auto& v : summary.at("seeds")) list += (list.empty() ? " " : ", ") + std::to_string(v.get<uint64_t>());
+  md << list << " (same data, schedule and evaluation noise; the tables above are seed "
+     << at(d, {"seed"}).get<uint64_t>() << "'s). Each figure is computed on every test sequence once per seed; "
+        "± is the half-width of the 95 % Student-t interval of the mean over seeds, mean ± t·s/√n.\n\n"
+     << seed_summary_markdown(summary) << "\n";
+  if (seeds.contains("first_seed_findings")) {
+    md << "Decided on the first seed's models alone (sequence bootstrap):";
+    int n = 1;
+    for (const auto& f : seeds.at("first_seed_findings")) {
+      md << (n > 1 ? ";" : "") << " " << n << ". **" << f.at("verdict").get<std::string>() << "**";
+      ++n;
+    }
+    md << ".\n\n";
+  }
 }
 
 void demo_tables(const ModelMetrics& d, std::ostringstream& md) {
@@ -324,16 +356,28 @@ void demo_training(const ModelMetrics& d, std::ostringstream& md) {
        << optional_figure(v.at("val_before").at("depth_mae_m")) << " m before, "
        << optional_figure(v.at("val").at("depth_mae_m")) << " m after.\n\n";
   }
-  md << "## Training\n\n| model | steps | LoRA trained in steps | final loss | best validation Agg | samples/s | seconds |\n"
-        "|---|---:|---:|---:|---:|---:|---:|\n";
+  md << "## Training\n\n| model | seed | steps | LoRA trained in steps | final loss | best validation Agg | samples/s | seconds |\n"
+        "|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  // The first seed's runs (demo.json "train"), then the other seeds' ("seeds"/"train"/SEED).
+  struct Run {
+    std::string model, seed;
+    const nlohmann::json* summary;
+  };
+  std::vector<Run> runs;
   for (const char* model : {"baseline", "sensvla"}) {
-    const auto& t = at(d, {"train", model});
+    runs.push_back({model, std::to_string(at(d, {"seed"}).get<uint64_t>()), &at(d, {"train", model})});
+    if (d.metrics->contains("seeds"))
+      for (const auto& [seed, models] : at(d, {"seeds", "train"}).items())
+        if (models.contains(model)) runs.push_back({model, seed, &models.at(model)});
+  }
+  for (const Run& run : runs) {
+    const auto& t = *run.summary;
     const auto& lora = t.at("lora");
     const std::string lora_steps = lora.at("first_trained_step").is_null()
                                        ? std::string("none")
                                        : std::to_string(lora.at("first_trained_step").get<int64_t>()) + "–" +
                                              std::to_string(lora.at("total_steps").get<int64_t>());
-    md << "| " << model << " | " << t.at("steps").get<int64_t>() << " | " << lora_steps << " | "
+    md << "| " << run.model << " | " << run.seed << " | " << t.at("steps").get<int64_t>() << " | " << lora_steps << " | "
        << format_fixed(t.at("final_loss").get<double>(), 3)
        << " | " << optional_figure(t.at("best_val_agg_z")) << " | " << format_fixed(t.at("samples_per_s").get<double>(), 1)
        << " | " << format_fixed(t.at("seconds").get<double>(), 0) << " |\n";
@@ -361,6 +405,7 @@ std::string demo_report_markdown(const nlohmann::json& demo, const std::string& 
   std::ostringstream md;
   demo_introduction(d, md);
   demo_tables(d, md);
+  demo_seeds(d, md);
   md << diagnostics_markdown({{"baseline", "eval/baseline/metrics.json", &at(d, {"eval", "baseline"})},
                               {"sensvla", "eval/sensvla/metrics.json", &at(d, {"eval", "sensvla"})}});
   demo_closed_loop(d, md);

@@ -46,6 +46,10 @@ nlohmann::json synthetic_eval(const std::vector<double>& sigma2, double scale, s
   return j;
 }
 
+double vx_of_group(const SequenceBootstrap& boot, size_t model, const std::string& group = "loading") {
+  return boot.interval([&](const MetricView& v) { return v.figure(model, "full", group, "vx"); }).estimate;
+}
+
 Interval vx_of(const SequenceBootstrap& boot, size_t model) {
   return boot.interval([model](const MetricView& v) { return v.figure(model, "full", "aggregate", "vx"); });
 }
@@ -147,6 +151,100 @@ TEST(Bootstrap, OneTestSequenceInAGroupDecidesNoFinding) {
   const SequenceBootstrap boot4(four);
   EXPECT_EQ(boot4.smallest_group(), 2u);
   EXPECT_EQ(paper_findings(four, boot4, 0, 1)[0]["verdict"], "holds");
+}
+
+}  // namespace
+}  // namespace sensvla::eval
+
+// Training seeds (eval/seeds.h) and the findings on the seeds' mean.
+#include "core/error.h"
+#include "eval/seeds.h"
+
+namespace sensvla::eval {
+namespace {
+
+TEST(Seeds, StudentQuantilesAreTheTabulatedOnes) {
+  EXPECT_DOUBLE_EQ(student_t_quantile(0.95, 1), 12.706);
+  EXPECT_DOUBLE_EQ(student_t_quantile(0.95, 2), 4.303);
+  EXPECT_DOUBLE_EQ(student_t_quantile(0.99, 4), 4.604);
+  EXPECT_DOUBLE_EQ(student_t_quantile(0.95, 200), 1.960);
+  EXPECT_THROW(student_t_quantile(0.95, 0), sensvla::Error);
+  EXPECT_THROW(student_t_quantile(0.8, 3), sensvla::Error);
+  EXPECT_THROW(across_seeds({}), sensvla::Error);
+  const SeedInterval one = across_seeds({1.5});
+  EXPECT_FALSE(std::isfinite(one.half_width));
+  EXPECT_EQ(format_seed_interval(one, 2), "1.50");
+  const SeedInterval three = across_seeds({1.0, 2.0, 3.0});
+  EXPECT_DOUBLE_EQ(three.mean, 2.0);
+  EXPECT_DOUBLE_EQ(three.sd, 1.0);
+  EXPECT_NEAR(three.half_width, 4.303 / std::sqrt(3.0), 1e-12);
+  EXPECT_EQ(format_seed_interval(three, 2), "2.00 ± 2.48");
+}
+
+TEST(Seeds, ThreeSeedIntervalsCoverTheTrueMeanAtTheStatedRate) {
+  // Three "seeds" drawn from N(2, 0.5^2): the t interval must cover 2 in ~95 % of repeats.
+  std::mt19937_64 rng(77);
+  std::normal_distribution<double> seed_effect(2.0, 0.5);
+  const int repeats = 4000;
+  int covered = 0;
+  for (int r = 0; r < repeats; ++r) {
+    const SeedInterval i = across_seeds({seed_effect(rng), seed_effect(rng), seed_effect(rng)});
+    covered += i.low() <= 2.0 && 2.0 <= i.high();
+  }
+  const double rate = double(covered) / repeats;
+  std::printf("t interval coverage over %d repeats of 3 seeds: %.3f\n", repeats, rate);
+  EXPECT_GT(rate, 0.935);
+  EXPECT_LT(rate, 0.965);
+}
+
+TEST(Seeds, FindingsOnTheSeedMeanAndTheSpreadAcrossSeeds) {
+  // Three seeds per model on the same 8 test sequences: sensVLA's errors are 0.8x the baseline's.
+  std::mt19937_64 rng(5);
+  const std::vector<double> difficulty = {0.6, 1.4, 0.9, 1.1, 1.2, 0.8, 1.0, 1.3};
+  std::vector<nlohmann::json> base, ours;
+  for (int k = 0; k < 3; ++k) base.push_back(synthetic_eval(difficulty, 1.0 + 0.02 * k, rng));
+  for (int k = 0; k < 3; ++k) ours.push_back(synthetic_eval(difficulty, 0.8 + 0.02 * k, rng));
+  std::vector<ModelMetrics> all, b, o;
+  for (int k = 0; k < 3; ++k) all.push_back({"baseline", "b" + std::to_string(k), &base[k]}), b.push_back(all.back());
+  for (int k = 0; k < 3; ++k) all.push_back({"sensVLA", "o" + std::to_string(k), &ours[k]}), o.push_back(all.back());
+  const SequenceBootstrap boot(all);
+
+  // One seed per side is the two-model call, exactly.
+  EXPECT_EQ(paper_findings(all, boot, std::vector<size_t>{0}, std::vector<size_t>{3}).dump(),
+            paper_findings(all, boot, 0, 3).dump());
+  // The pooled difference is the mean of the per-seed differences; it holds here.
+  const auto pooled = paper_findings(all, boot, {0, 1, 2}, {3, 4, 5});
+  double mean_difference = 0;
+  std::vector<double> per_seed;
+  for (size_t k = 0; k < 3; ++k) {
+    const double d = vx_of_group(boot, 3 + k) - vx_of_group(boot, k);
+    per_seed.push_back(d);
+    mean_difference += d / 3;
+  }
+  EXPECT_NEAR(pooled[0]["difference"]["estimate"].get<double>(), mean_difference, 1e-12);
+  EXPECT_EQ(pooled[0]["verdict"], "holds") << pooled[0].dump();
+  EXPECT_NE(pooled[0]["numbers"].get<std::string>().find("mean of 3 training seeds"), std::string::npos);
+  EXPECT_THROW(paper_findings(all, boot, {0, 1}, {3}), sensvla::Error);
+
+  const auto summary = seed_summary(b, o, {0, 1, 2});
+  ASSERT_EQ(summary["findings"].size(), 1u);  // no no-cam / no-bev ablations in these evaluations
+  const auto& diff = summary["findings"][0]["difference"];
+  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(diff["values"][k].get<double>(), per_seed[k], 1e-12);
+  const SeedInterval expect = across_seeds(per_seed);
+  EXPECT_NEAR(diff["high"].get<double>(), expect.high(), 1e-12);
+  EXPECT_EQ(summary["findings"][0]["verdict"], verdict_name(verdict_below_zero({expect.mean, expect.low(), expect.high()})));
+  bool agg_row = false;
+  for (const auto& row : summary["rows"]) {
+    if (row["quantity"] != "Agg full") continue;
+    agg_row = true;
+    EXPECT_EQ(row["baseline"]["values"].size(), 3u);
+    EXPECT_LT(row["sensvla"]["mean"].get<double>(), row["baseline"]["mean"].get<double>());
+  }
+  EXPECT_TRUE(agg_row);
+  const std::string md = seed_summary_markdown(summary);
+  EXPECT_NE(md.find("| Agg full |"), std::string::npos) << md;
+  EXPECT_NE(md.find("sensVLA's v_x RMSE on the loading group is below the baseline's"), std::string::npos);
+  EXPECT_THROW(seed_summary(b, o, {0, 1}), sensvla::Error);
 }
 
 }  // namespace
