@@ -25,12 +25,12 @@ void setup(CLI::App& root) {
   auto& o = a->options;
   auto* cmd = root.add_subcommand(
       "demo", "The main job end to end: simulate, pretrain BEV, train baseline and sensVLA, evaluate, report");
-  cmd->add_option("--scale", o.scale, "quick (under 30 min on 2 cores), full (the README's results) or smoke (a few minutes, for tests)")
+  cmd->add_option("--scale", o.scale, "quick (under 15 min on 2 cores, one training seed), full (the README's results: three training seeds per model) or smoke (a few minutes, for tests)")
       ->check(CLI::IsMember({"quick", "full", "smoke"}));
   cmd->add_option("--out", o.out_dir, "output directory (default runs/demo; a previous demo there is replaced)");
   cmd->add_option("--config", o.config, "model config (default configs/tiny.toml)");
   cmd->add_option("--tokenizer", o.tokenizer, "Qwen3 tokenizer.json (default: the pinned npm package's)");
-  cmd->add_option("--seed", o.seed, "seed of the data, the weights and the evaluation noise (default 0)");
+  cmd->add_option("--seed", o.seed, "seed of the data, the weights and the evaluation noise (default 0); extra training seeds are S+1, S+2");
   cmd->add_option("--jobs", o.jobs, "simulation threads (default: all cores)");
   cmd->add_flag("--quiet", o.quiet, "no progress bars (stage lines still go to stderr)");
   cmd->add_flag("--json", a->json, "print demo.json on stdout");

@@ -11,8 +11,10 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -31,6 +33,7 @@
 #include "eval/metrics.h"
 #include "eval/qualitative.h"
 #include "eval/report.h"
+#include "eval/seeds.h"
 #include "lidar/bev_pretrain_run.h"
 #include "sim/simulator.h"
 #include "train/trainer.h"
@@ -74,6 +77,7 @@ DemoScale demo_scale(const std::string& name) {
     s.vision_steps = 800;
     s.drive_episodes = 5;
     s.drive_duration_s = 60;
+    s.training_seeds = 3;
   } else if (name == "smoke") {  // the pipeline's own test: every stage, minutes not tens of minutes
     s.loading_sequences = s.driving_sequences = 3;
     s.val_per_group = 1;
@@ -88,6 +92,7 @@ DemoScale demo_scale(const std::string& name) {
     s.vision_steps = 6;
     s.drive_episodes = 1;
     s.drive_duration_s = 8;
+    s.training_seeds = 2;  // the seed loop and its summary run too
   } else {
     throw_bad_input("--scale: \"" + name + "\", expected quick, full or smoke");
   }
@@ -148,7 +153,8 @@ nlohmann::json scale_json(const DemoScale& s) {
           {"val_every", s.val_every},                 {"val_batches", s.val_batches},
           {"viz_every", s.viz_every},                 {"eval_stride", s.eval_stride},
           {"vision_steps", s.vision_steps},
-          {"drive_episodes", s.drive_episodes},       {"drive_duration_s", s.drive_duration_s}};
+          {"drive_episodes", s.drive_episodes},       {"drive_duration_s", s.drive_duration_s},
+          {"training_seeds", s.training_seeds}};
 }
 
 // Prepares OUT: refuses a non-empty directory that is not a demo's, empties a previous demo.
@@ -177,7 +183,21 @@ struct DemoRun {
   int jobs = 1;
   nlohmann::json doc;
 
-  std::string train_dir(const std::string& model) const { return (out / "train" / model).string(); }
+  // The training seeds, the first being options.seed: its runs keep the
+  // top-level train/ and eval/ directories.
+  std::vector<uint64_t> seeds() const {
+    std::vector<uint64_t> list;
+    for (int k = 0; k < std::max(1, scale.training_seeds); ++k) list.push_back(options.seed + static_cast<uint64_t>(k));
+    return list;
+  }
+  fs::path seed_root(uint64_t seed) const { return seed == options.seed ? out : out / "seeds" / std::to_string(seed); }
+  std::string train_dir(const std::string& model, uint64_t seed) const {
+    return (seed_root(seed) / "train" / model).string();
+  }
+  std::string train_dir(const std::string& model) const { return train_dir(model, options.seed); }
+  std::string eval_dir(const std::string& model, uint64_t seed) const {
+    return (seed_root(seed) / "eval" / model).string();
+  }
 };
 
 // Runs the stages in order with a line on stderr before and after each,
@@ -302,14 +322,18 @@ void pretrain_bev(DemoRun& run) {
   run.doc["bev"] = lidar::pretrain_bev(po);
 }
 
-// 5, 6: one of the two policies; both get the same data, schedule and seed.
-void train_model(DemoRun& run, const std::string& model) {
+// 5, 6: one of the two policies with one training seed; both get the same
+// data and schedule, and every run reads and fills one cache of frozen
+// encoder outputs (its entries are keyed by the encoders' weights, so the
+// baseline's vision entries serve sensVLA and every seed).
+nlohmann::json train_model(DemoRun& run, const std::string& model, uint64_t seed) {
   train::TrainOptions to;
   to.config = run.config;
-  to.config.train.seed = static_cast<int64_t>(run.options.seed);
+  to.config.train.seed = static_cast<int64_t>(seed);
   to.data_dir = run.data_dir;
   to.split_file = run.split_file;
-  to.run_dir = run.train_dir(model);
+  to.run_dir = run.train_dir(model, seed);
+  to.cache_dir = (run.out / "cache").string();
   to.model = model;
   to.vlm_dir = run.vlm_dir;
   if (model == "sensvla") to.bev_encoder_dir = run.bev_dir;
@@ -317,37 +341,75 @@ void train_model(DemoRun& run, const std::string& model) {
   to.val_every = run.scale.val_every;
   to.val_batches = run.scale.val_batches;
   to.quiet = run.options.quiet;
-  run.doc["train"][model] = train::train(to);
+  return train::train(to);
+}
+
+void train_seeds(DemoRun& run, const std::string& model) {
+  for (uint64_t seed : run.seeds()) {
+    nlohmann::json summary = train_model(run, model, seed);
+    if (seed == run.options.seed) {
+      run.doc["train"][model] = summary;
+    } else {
+      run.doc["seeds"]["train"][std::to_string(seed)][model] = {
+          {"dir", run.train_dir(model, seed)},          {"steps", summary["steps"]},
+          {"final_loss", summary["final_loss"]},        {"best_val_agg_z", summary["best_val_agg_z"]},
+          {"samples_per_s", summary["samples_per_s"]}, {"seconds", summary["seconds"]},
+          {"lora", summary["lora"]}};
+    }
+  }
 }
 
 // The paper's findings on the test split, each decided by its 95 % interval
-// from resampling the test sequences (eval/bootstrap.h); the same resamples
-// give the report's intervals.
-nlohmann::json check_findings(const nlohmann::json& base, const nlohmann::json& ours) {
-  const std::vector<eval::ModelMetrics> models = {{"baseline", "eval/baseline/metrics.json", &base},
-                                                  {"sensVLA", "eval/sensvla/metrics.json", &ours}};
+// from resampling the test sequences (eval/bootstrap.h) for the mean of the
+// models trained with every seed; the same resamples give the report's
+// intervals. base[k] and ours[k] are seed k's metrics.
+nlohmann::json check_findings(const DemoRun& run, const std::vector<nlohmann::json>& base,
+                              const std::vector<nlohmann::json>& ours) {
+  std::vector<eval::ModelMetrics> models;
+  std::vector<size_t> b, o;
+  auto source = [&](const char* model, size_t k) {
+    return fs::path(run.eval_dir(model, run.seeds()[k])).lexically_relative(run.out).string() + "/metrics.json";
+  };
+  for (size_t k = 0; k < base.size(); ++k) b.push_back(models.size()), models.push_back({"baseline", source("baseline", k), &base[k]});
+  for (size_t k = 0; k < ours.size(); ++k) o.push_back(models.size()), models.push_back({"sensVLA", source("sensvla", k), &ours[k]});
   const eval::SequenceBootstrap boot(models);
-  return eval::paper_findings(models, boot, 0, 1);
+  return eval::paper_findings(models, boot, b, o);
 }
 
-// 7: evaluation of the best checkpoint of each (EMA weights, chosen on
-// validation) on the test split, every ablation; then the paper's findings
-// checked on the two.
+// 7: evaluation of the best checkpoint of every run (EMA weights, chosen on
+// validation) on the test split, every ablation, with the same noise seed
+// for all; then the paper's findings checked on the seeds' mean, and the
+// spread across seeds.
 void evaluate_models(DemoRun& run) {
-  for (const char* model : kModels) {
-    eval::EvalOptions eo;
-    eo.checkpoint_dir = (fs::path(run.train_dir(model)) / "best").string();
-    if (!fs::exists(eo.checkpoint_dir)) eo.checkpoint_dir = (fs::path(run.train_dir(model)) / "last").string();
-    eo.data_dir = run.data_dir;
-    eo.split_file = run.split_file;
-    eo.out_dir = (run.out / "eval" / model).string();
-    eo.seed = static_cast<int64_t>(run.options.seed);
-    eo.save_predictions = true;
-    eo.stride = run.scale.eval_stride;
-    eo.quiet = run.options.quiet;
-    run.doc["eval"][model] = eval::evaluate(eo);
+  std::map<std::string, std::vector<nlohmann::json>> metrics;
+  for (uint64_t seed : run.seeds()) {
+    for (const char* model : kModels) {
+      const fs::path train_dir = run.train_dir(model, seed);
+      eval::EvalOptions eo;
+      eo.checkpoint_dir = (train_dir / "best").string();
+      if (!fs::exists(eo.checkpoint_dir)) eo.checkpoint_dir = (train_dir / "last").string();
+      eo.data_dir = run.data_dir;
+      eo.split_file = run.split_file;
+      eo.out_dir = run.eval_dir(model, seed);
+      eo.seed = static_cast<int64_t>(run.options.seed);
+      eo.save_predictions = seed == run.options.seed;  // the pictures read the first seed's
+      eo.stride = run.scale.eval_stride;
+      eo.quiet = run.options.quiet;
+      metrics[model].push_back(eval::evaluate(eo));
+    }
   }
-  run.doc["findings"] = check_findings(run.doc["eval"]["baseline"], run.doc["eval"]["sensvla"]);
+  for (const char* model : kModels) run.doc["eval"][model] = metrics[model][0];
+  run.doc["findings"] = check_findings(run, metrics["baseline"], metrics["sensvla"]);
+  if (run.seeds().size() > 1) {
+    run.doc["seeds"]["first_seed_findings"] =
+        check_findings(run, {metrics["baseline"][0]}, {metrics["sensvla"][0]});
+    std::vector<eval::ModelMetrics> base, ours;
+    for (size_t k = 0; k < run.seeds().size(); ++k) {
+      base.push_back({"baseline", run.eval_dir("baseline", run.seeds()[k]) + "/metrics.json", &metrics["baseline"][k]});
+      ours.push_back({"sensVLA", run.eval_dir("sensvla", run.seeds()[k]) + "/metrics.json", &metrics["sensvla"][k]});
+    }
+    run.doc["seeds"]["summary"] = eval::seed_summary(base, ours, run.seeds());
+  }
 }
 
 // 8: for each model, the middle kept tick of the first test sequence
@@ -461,9 +523,13 @@ nlohmann::json run_demo(const DemoOptions& options) {
              [&] { pretrain_bev(run); });
   const std::string steps =
       scale.train_steps > 0 ? std::to_string(scale.train_steps) + " steps" : std::string("config epochs");
+  std::string seed_list;
+  for (uint64_t seed : run.seeds()) seed_list += (seed_list.empty() ? "" : ", ") + std::to_string(seed);
+  const std::string seeds_text = run.seeds().size() > 1 ? ", seeds " + seed_list : ", seed " + seed_list;
+  if (run.seeds().size() > 1) run.doc["seeds"] = {{"seeds", run.seeds()}, {"train", nlohmann::json::object()}};
   for (const char* model : kModels)
-    stages.run(model, "train (" + steps + ", tiny config)", [&] { train_model(run, model); });
-  stages.run("eval", "both models on the test split, every ablation, predictions saved",
+    stages.run(model, "train (" + steps + ", tiny config" + seeds_text + ")", [&] { train_seeds(run, model); });
+  stages.run("eval", "every trained model on the test split, every ablation, the first seed's predictions saved",
              [&] { evaluate_models(run); });
   stages.run("pictures", "BEV + camera views with both paths; per-sequence traces", [&] { draw_pictures(run); });
   if (scale.drive_episodes > 0)

@@ -7,10 +7,14 @@
 //   3 vlm        a small random Qwen3-VL checkpoint (no weights can be
 //                downloaded here) with the real Qwen3 tokenizer
 //   4 bev        pretrain the PointPillars encoder on /ground_truth/bev
-//   5 baseline   train the camera-only baseline (tiny config)
-//   6 sensvla    train sensVLA with the frozen pretrained BEV encoder
-//   7 eval       both models on the test split, every ablation, predictions
-//                saved; the findings decided by sequence-bootstrap intervals
+//   5 baseline   train the camera-only baseline (tiny config), once per
+//                training seed
+//   6 sensvla    train sensVLA with the frozen pretrained BEV encoder, as many
+//                seeds
+//   7 eval       every trained model on the test split, every ablation
+//                (predictions of the first seed's saved); the findings decided
+//                by sequence-bootstrap intervals on the seeds' mean, and the
+//                spread across seeds (eval/seeds.h)
 //   8 pictures   BEV + cameras with both paths, per-sequence traces
 //   9 report     OUT/report.md (eval/report.h renders it from demo.json):
 //                Table I and II side by side with 95 % intervals, the three
@@ -23,8 +27,10 @@
 // all of them and nothing below depends on it.
 //
 // Layout of OUT (default runs/demo): data/, split.json, vlm/, bev/,
-// train/{baseline,sensvla}/, eval/{baseline,sensvla}/, pictures/,
-// report.md, demo.json. A rerun replaces a previous demo directory; a
+// train/{baseline,sensvla}/, eval/{baseline,sensvla}/ (the first seed's:
+// pictures and closed loop use these), seeds/<seed>/{train,eval}/<model>/
+// (the other seeds'), cache/ (frozen encoder outputs shared by every
+// training run), pictures/, closed_loop/, report.md, demo.json. A rerun replaces a previous demo directory; a
 // directory that is not one is refused.
 #pragma once
 
@@ -50,6 +56,7 @@ struct DemoScale {
   int64_t vision_steps = 0;  // vision-tower pretraining on the camera labels (0: the tower stays random)
   int drive_episodes = 0;    // closed loop: episodes per model, scenario and fault (0: no closed-loop stage)
   double drive_duration_s = 0;
+  int training_seeds = 1;    // each model trained and evaluated with seeds S, S+1, ... (findings on their mean)
 };
 
 // "quick" (under 15 minutes on 2 cores), "full" (what the README's results

@@ -62,6 +62,21 @@ TEST(DemoCli, SmokeScaleProducesTheReport) {
     EXPECT_FALSE(fs::exists(dir + "/episode_000.mcap")) << dir;
   }
   EXPECT_TRUE(fs::exists(out + "/train/sensvla/loss.png"));
+  // The smoke scale trains each model with two seeds: the second seed's runs, their evaluations, the
+  // summary across seeds and the findings on the seeds' mean.
+  EXPECT_EQ(doc["seeds"]["seeds"], nlohmann::json({0, 1}));
+  for (const char* model : {"baseline", "sensvla"}) {
+    EXPECT_TRUE(fs::exists(out + "/seeds/1/train/" + model + "/last/state.json")) << model;
+    EXPECT_TRUE(fs::exists(out + "/seeds/1/eval/" + model + "/metrics.json")) << model;
+  }
+  EXPECT_TRUE(fs::is_directory(out + "/cache/vision"));  // one cache of frozen encoder outputs for every run
+  EXPECT_FALSE(fs::exists(out + "/train/baseline/cache"));
+  ASSERT_EQ(doc["seeds"]["summary"]["findings"].size(), 3u);
+  for (const auto& f : doc["seeds"]["summary"]["findings"]) EXPECT_EQ(f["difference"]["values"].size(), 2u);
+  EXPECT_NE(doc["findings"][0]["numbers"].get<std::string>().find("mean of 2 training seeds"), std::string::npos);
+  for (const char* needle : {"## Across training seeds", "| Δ× no-cam |", "Decided on the first seed's models alone",
+                             "| sensvla | 1 |"})
+    EXPECT_NE(report.find(needle), std::string::npos) << needle;
   // Scored on the test split: the held-out tail of each group, none of it trained or validated on.
   EXPECT_EQ(doc["data"]["sequences_by_split"]["test"], 2);
   EXPECT_EQ(doc["eval"]["sensvla"]["scored_split"], "test");
