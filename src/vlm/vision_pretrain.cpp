@@ -314,6 +314,10 @@ nlohmann::json pretrain_vision(const PretrainVisionOptions& o) {
   nlohmann::json curve = nlohmann::json::array();
   int64_t step = 0;
   const std::string state_dir = o.out_dir + ".checkpoint";
+  // "Before" is the tower as loaded (and the head as initialised), also when resuming.
+  Stopwatch val_watch;
+  const nlohmann::json before = validate(tower, head, frames.val, o.val_frames);
+  double val_s = val_watch.seconds();
   if (o.resume) {
     restore(*tower, state_dir + "/tower.safetensors"), restore(*head, state_dir + "/head.safetensors");
     torch::load(opt, state_dir + "/adamw.pt");
@@ -321,9 +325,6 @@ nlohmann::json pretrain_vision(const PretrainVisionOptions& o) {
     step = s.at("step").get<int64_t>(), curve = s.at("curve");
   }
   const int64_t resumed_from = step;
-  Stopwatch val_watch;
-  const nlohmann::json before = validate(tower, head, frames.val, o.val_frames);
-  double val_s = val_watch.seconds();
   ProgressOptions po;
   po.unit = "step", po.quiet = o.quiet;
   Progress bar("pretrain-vision", o.steps, po);

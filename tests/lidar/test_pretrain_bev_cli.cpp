@@ -6,18 +6,14 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
-#include <thread>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "data/data_test_util.h"
 #include "lidar/encoder_io.h"
+#include "killed_run.h"
 #include "test_util.h"
 
 namespace sensvla::lidar {
@@ -93,25 +89,9 @@ TEST_F(PretrainBevCli, KilledRunResumedFromItsCheckpointEqualsAnUninterruptedRun
   EXPECT_FALSE(fs::exists(full + ".checkpoint")) << "a finished run keeps no checkpoint";
 
   // The same run, SIGKILLed once its step-4 checkpoint exists.
-  pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + command(killed, opts) + " >/dev/null 2>&1").c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  auto step_of_checkpoint = [&]() -> int64_t {
-    const std::string state = killed + ".checkpoint/state.json";
-    if (!fs::exists(state)) return 0;
-    auto j = nlohmann::json::parse(sensvla::testing::read_bytes(state), nullptr, false);
-    return j.is_discarded() ? 0 : j["step"].get<int64_t>();
-  };
-  while (step_of_checkpoint() < 4 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  ASSERT_TRUE(sensvla::testing::run_killed_at_step(command(killed, opts), killed + ".checkpoint/state.json", "/step", 4,
+                                                   std::chrono::seconds(180)))
+      << "the run ended before it could be killed";
   EXPECT_FALSE(fs::exists(killed)) << "a killed run leaves no output";
 
   r = run(command(killed, opts + " --resume"));

@@ -5,19 +5,14 @@
 // step, weights after several).
 #include <gtest/gtest.h>
 
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include "loopback_port.h"
+#include "killed_run.h"
 #include "test_util.h"
 #include "train_test_util.h"
 
@@ -88,30 +83,9 @@ TEST_F(TrainCliTest, RunKilledMidEpochAndResumedEqualsUninterruptedRun) {
   // per epoch), then resumed from last/.
   auto killed_args = args(killed, 4, 10);
   killed_args.insert(killed_args.end(), {"--val-every", "2"});
-  std::vector<std::string> argv_s = {sensvla::testing::sensvla_binary(), "train"};
-  argv_s.insert(argv_s.end(), killed_args.begin(), killed_args.end());
-  std::vector<char*> argv;
-  for (auto& s : argv_s) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
-  auto last_step = [&]() -> int64_t {
-    std::error_code ec;
-    if (!fs::exists(killed + "/last/state.json", ec)) return 0;
-    auto j = nlohmann::json::parse(sensvla::testing::read_bytes(killed + "/last/state.json"), nullptr, false);
-    return j.is_discarded() ? 0 : j["trainer"]["step"].get<int64_t>();
-  };
-  while (last_step() < 4 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  ASSERT_TRUE(sensvla::testing::run_killed_at_step(sensvla::testing::sensvla_binary() + " train" + command_line(killed_args),
+                                                   killed + "/last/state.json", "/trainer/step", 4))
+      << "the run finished before it could be killed";
   auto state = nlohmann::json::parse(sensvla::testing::read_bytes(killed + "/last/state.json"));
   const int64_t reached = state["trainer"]["step"].get<int64_t>();
   ASSERT_GE(reached, 4);

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/safetensors.h"
+#include "killed_run.h"
 #include "test_util.h"
 #include "vlm/model.h"
 
@@ -76,6 +77,32 @@ TEST_F(PretrainVisionCli, FinishedRunLeavesNoStateAndResumeNeedsOne) {
   r = run(args(out) + " --steps 12 --resume");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--resume: no training state"), std::string::npos) << r.err;
+}
+
+// A run SIGKILLed after a checkpoint and resumed with --resume ends where an
+// uninterrupted run ends: same loss curve, same validation, same weights.
+TEST_F(PretrainVisionCli, KilledRunResumedFromItsStateEqualsAnUninterruptedRun) {
+  const std::string full = dir_->file("resume-full"), killed = dir_->file("resume-killed");
+  const std::string opts = " --steps 10 --checkpoint-every 2";
+  auto r = run(args(full) + opts);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto expected = nlohmann::json::parse(r.out);
+
+  ASSERT_TRUE(sensvla::testing::run_killed_at_step(args(killed) + opts, killed + ".checkpoint/state.json", "/step", 4))
+      << "the run ended before it could be killed";
+  EXPECT_FALSE(fs::exists(killed)) << "a killed run leaves no output";
+
+  r = run(args(killed) + opts + " --resume");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto resumed = nlohmann::json::parse(r.out);
+  EXPECT_GE(resumed["resumed_from"].get<int64_t>(), 4);
+  EXPECT_EQ(resumed["loss"], expected["loss"]);
+  EXPECT_EQ(resumed["val"], expected["val"]);
+  EXPECT_EQ(resumed["val_before"], expected["val_before"]);  // the tower as loaded, not the resumed state
+  EXPECT_FALSE(fs::exists(killed + ".checkpoint"));
+  const Checkpoint a = Checkpoint::open(full), b = Checkpoint::open(killed);
+  ASSERT_EQ(a.names(), b.names());
+  for (const auto& n : a.names()) EXPECT_TRUE(torch::equal(a.tensor(n), b.tensor(n))) << n;
 }
 
 TEST_F(PretrainVisionCli, BadInputIsOneLineWithExitTwo) {
