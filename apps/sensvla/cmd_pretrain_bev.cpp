@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "flag_text.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/format.h"
@@ -21,9 +22,7 @@
 namespace sensvla::cli {
 namespace {
 
-// Numeric flags are taken as text and parsed here, so that "--steps abc"
-// is the same one-line BadInput as "--steps 0" (CLI11's own conversion
-// error adds a second line).
+// Numeric flags are taken as text (flag_text.h).
 struct PretrainArgs {
   std::string config, data, out, split;
   std::vector<std::string> overrides;
@@ -31,32 +30,6 @@ struct PretrainArgs {
   lidar::PretrainBevOptions options;
   bool json = false, quiet = false, no_balance = false, resume = false;
 };
-
-int64_t parse_int(const std::string& text, const char* flag, int64_t fallback) {
-  if (text.empty()) return fallback;
-  size_t used = 0;
-  int64_t v = 0;
-  try {
-    v = std::stoll(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || used == 0) throw_bad_input(std::string(flag) + ": expected an integer, got '" + text + "'");
-  return v;
-}
-
-double parse_real(const std::string& text, const char* flag, double fallback) {
-  if (text.empty()) return fallback;
-  size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || used == 0) throw_bad_input(std::string(flag) + ": expected a number, got '" + text + "'");
-  return v;
-}
 
 std::string figure(const nlohmann::json& v, const char* format) {
   return v.is_null() ? "n/a" : format_number(format, v.get<double>());
@@ -79,17 +52,17 @@ void print_human(const nlohmann::json& s) {
 
 void run_pretrain(PretrainArgs& a) {
   lidar::PretrainBevOptions& o = a.options;
-  o.steps = parse_int(a.steps, "--steps", o.steps);
-  o.batch = parse_int(a.batch, "--batch", o.batch);
-  o.lr = parse_real(a.lr, "--lr", o.lr);
-  const int64_t seed = parse_int(a.seed, "--seed", 0);
+  o.steps = flag_int(a.steps, "--steps", o.steps);
+  o.batch = flag_int(a.batch, "--batch", o.batch);
+  o.lr = flag_real(a.lr, "--lr", o.lr);
+  const int64_t seed = flag_int(a.seed, "--seed", 0);
   if (seed < 0) throw_bad_input("--seed: expected a non-negative integer, got " + std::to_string(seed));
   o.seed = static_cast<uint64_t>(seed);
-  o.val_every = parse_int(a.val_every, "--val-every", o.val_every);
-  o.val_samples = parse_int(a.val_samples, "--val-samples", o.val_samples);
-  o.workers = static_cast<int>(parse_int(a.workers, "--workers", o.workers));
-  o.threads = static_cast<int>(parse_int(a.threads, "--threads", o.threads));
-  o.checkpoint_every = parse_int(a.checkpoint_every, "--checkpoint-every", o.checkpoint_every);
+  o.val_every = flag_int(a.val_every, "--val-every", o.val_every);
+  o.val_samples = flag_int(a.val_samples, "--val-samples", o.val_samples);
+  o.workers = static_cast<int>(flag_int(a.workers, "--workers", o.workers));
+  o.threads = static_cast<int>(flag_int(a.threads, "--threads", o.threads));
+  o.checkpoint_every = flag_int(a.checkpoint_every, "--checkpoint-every", o.checkpoint_every);
   o.resume = a.resume;
   o.config = a.config.empty() ? parse_config("", "defaults", a.overrides) : load_config(a.config, a.overrides);
   o.data_dir = a.data;

@@ -11,46 +11,33 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "flag_text.h"
 #include "core/error.h"
 #include "vlm/vision_pretrain.h"
 
 namespace sensvla::cli {
 namespace {
 
-// Numbers are taken as text, so "--steps abc" is one BadInput line like "--steps 0".
+// Numbers are taken as text (flag_text.h).
 struct VisionArgs {
   vlm::PretrainVisionOptions options;
   std::string steps, batch, lr, seed, stride, max_pixels, val_frames, checkpoint_every, threads;
   bool json = false;
 };
 
-double number(const std::string& text, const char* flag, double fallback, bool integer) {
-  if (text.empty()) return fallback;
-  size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || used == 0 || (integer && v != static_cast<double>(static_cast<int64_t>(v))))
-    throw_bad_input(std::string(flag) + ": expected " + (integer ? "an integer" : "a number") + ", got '" + text + "'");
-  return v;
-}
-
 void run(VisionArgs& a) {
   vlm::PretrainVisionOptions& o = a.options;
-  o.steps = static_cast<int64_t>(number(a.steps, "--steps", o.steps, true));
-  o.batch = static_cast<int64_t>(number(a.batch, "--batch", o.batch, true));
-  o.lr = number(a.lr, "--lr", o.lr, false);
-  const double seed = number(a.seed, "--seed", 0, true);
+  o.steps = flag_int(a.steps, "--steps", o.steps);
+  o.batch = flag_int(a.batch, "--batch", o.batch);
+  o.lr = flag_real(a.lr, "--lr", o.lr);
+  const int64_t seed = flag_int(a.seed, "--seed", 0);
   if (seed < 0) throw_bad_input("--seed: expected a non-negative integer, got " + a.seed);
   o.seed = static_cast<uint64_t>(seed);
-  o.frame_stride = static_cast<int64_t>(number(a.stride, "--frame-stride", o.frame_stride, true));
-  o.max_pixels = static_cast<int64_t>(number(a.max_pixels, "--max-pixels", o.max_pixels, true));
-  o.val_frames = static_cast<int64_t>(number(a.val_frames, "--val-frames", o.val_frames, true));
-  o.checkpoint_every = static_cast<int64_t>(number(a.checkpoint_every, "--checkpoint-every", o.checkpoint_every, true));
-  o.threads = static_cast<int>(number(a.threads, "--threads", 0, true));
+  o.frame_stride = flag_int(a.stride, "--frame-stride", o.frame_stride);
+  o.max_pixels = flag_int(a.max_pixels, "--max-pixels", o.max_pixels);
+  o.val_frames = flag_int(a.val_frames, "--val-frames", o.val_frames);
+  o.checkpoint_every = flag_int(a.checkpoint_every, "--checkpoint-every", o.checkpoint_every);
+  o.threads = static_cast<int>(flag_int(a.threads, "--threads", 0));
   o.quiet = o.quiet || a.json;
   const nlohmann::json s = vlm::pretrain_vision(o);
   if (a.json) return void(std::printf("%s\n", s.dump(2).c_str()));
