@@ -17,6 +17,7 @@
 #include "data/dataset.h"
 #include "data_test_util.h"
 #include "eval/evaluator.h"
+#include "eval_fixture.h"
 #include "policy/checkpoint.h"
 #include "policy/model.h"
 #include "policy_test_util.h"
@@ -33,33 +34,9 @@ class EvaluatorTest : public ::testing::Test {
   static void SetUpTestSuite() {
     torch::set_num_threads(1);
     root_ = new sensvla::testing::TempDir();
-    data_ = root_->path() + "/data";
-    fs::create_directories(data_);
-    const char* groups[] = {"loading", "driving", "loading", "driving"};
-    for (int i = 0; i < 4; ++i) {
-      sensvla::testing::Fixture f;
-      f.duration_s = 4.2;  // a dozen kept ticks each
-      f.speed = 1.0 + 0.5 * i;
-      f.scenario = groups[i];
-      sensvla::testing::write_fixture(data_ + "/seq_" + std::to_string(i) + ".mcap", f);
-    }
-    split_ = root_->path() + "/split.json";
-    sensvla::testing::write_bytes(split_, R"({"train": ["seq_0", "seq_1"], "val": [], "test": ["seq_2", "seq_3"]})");
-    const std::string vlm = policy::testing::write_tiny_vlm(root_->path());
-    config_ = policy::testing::tiny_config(vlm);
-    config_.train.batch_size = 4;
-
-    data::DatasetOptions dopt;
-    dopt.dir = data_;
-    dopt.config = config_.data;
-    dopt.split_file = split_;
-    dopt.quiet = true;
-    data::Dataset dataset(dopt);
-    stats_ = dataset.compute_stats();
-
-    policy::SaveOptions so;
-    // The fixtures' 16 x 12 views are below the ViT's 32-pixel minimum: trained (and evaluated) at 64 x 48.
-    so.extra = {{"trainer", {{"image_width", 64}, {"image_height", 48}}}};
+    const auto fixture = testing::write_eval_fixture(root_->path());
+    data_ = fixture.data, split_ = fixture.split, config_ = fixture.config, stats_ = fixture.stats;
+    const policy::SaveOptions& so = fixture.save;
     auto baseline = policy::build_policy_model(config_, policy::ModelKind::Baseline, torch::kCPU);
     policy::save_policy_checkpoint(baseline, stats_, root_->path() + "/baseline", so);
     const std::string bev = policy::testing::write_tiny_bev(root_->path(), config_);
