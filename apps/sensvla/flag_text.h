@@ -11,33 +11,35 @@
 
 namespace sensvla::cli {
 
-// `fallback` when the flag was not given; BadInput naming the flag unless
-// the whole text is an integer.
-inline int64_t flag_int(const std::string& text, const char* flag, int64_t fallback) {
+namespace detail {
+
+// `fallback` when the flag was not given; BadInput naming the flag and
+// `expected` unless `convert` (std::stoll or std::stod) reads the whole text.
+template <class T, class Convert>
+T whole_flag(const std::string& text, const char* flag, T fallback, const char* expected, Convert convert) {
   if (text.empty()) return fallback;
   size_t used = 0;
-  int64_t v = 0;
+  T v{};
   try {
-    v = std::stoll(text, &used);
+    v = static_cast<T>(convert(text, &used));
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != text.size() || used == 0) throw_bad_input(std::string(flag) + ": expected an integer, got '" + text + "'");
+  if (used != text.size() || used == 0)
+    throw_bad_input(std::string(flag) + ": expected " + expected + ", got '" + text + "'");
   return v;
 }
 
-// The same for a real number.
+}  // namespace detail
+
+inline int64_t flag_int(const std::string& text, const char* flag, int64_t fallback) {
+  return detail::whole_flag<int64_t>(text, flag, fallback, "an integer",
+                                     [](const std::string& t, size_t* used) { return std::stoll(t, used); });
+}
+
 inline double flag_real(const std::string& text, const char* flag, double fallback) {
-  if (text.empty()) return fallback;
-  size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || used == 0) throw_bad_input(std::string(flag) + ": expected a number, got '" + text + "'");
-  return v;
+  return detail::whole_flag<double>(text, flag, fallback, "a number",
+                                    [](const std::string& t, size_t* used) { return std::stod(t, used); });
 }
 
 }  // namespace sensvla::cli
