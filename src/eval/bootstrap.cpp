@@ -2,7 +2,6 @@
 #include "eval/bootstrap.h"
 
 #include <algorithm>
-#include <map>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -91,6 +90,8 @@ SequenceBootstrap::SequenceBootstrap(const std::vector<ModelMetrics>& models, co
   // Stratified by task group: each resample keeps every group's size.
   std::map<std::string, std::vector<size_t>> members;
   for (size_t i = 0; i < groups_.size(); ++i) members[groups_[i]].push_back(i);
+  smallest_group_ = members.empty() ? 0 : names_.size();
+  for (const auto& [group, list] : members) smallest_group_ = std::min(smallest_group_, list.size());
   uint64_t state = splitmix64(options.seed ^ 0x626f6f74ull);  // "boot"
   resamples_.assign(static_cast<size_t>(options.resamples), std::vector<double>(names_.size(), 0.0));
   for (auto& weights : resamples_)
@@ -100,6 +101,10 @@ SequenceBootstrap::SequenceBootstrap(const std::vector<ModelMetrics>& models, co
 
 bool SequenceBootstrap::has(size_t model, const std::string& ablation) const {
   return model < models_.size() && models_[model].ablations.count(ablation) > 0;
+}
+
+bool SequenceBootstrap::has_all(const std::vector<size_t>& models, const std::string& ablation) const {
+  return std::all_of(models.begin(), models.end(), [&](size_t m) { return has(m, ablation); });
 }
 
 const std::vector<SequenceSums>& SequenceBootstrap::sums(size_t model, const std::string& ablation) const {
@@ -253,14 +258,6 @@ std::string table2_interval_markdown(const std::vector<ModelMetrics>& models, co
   return s.str();
 }
 
-size_t SequenceBootstrap::smallest_group() const {
-  std::map<std::string, size_t> count;
-  for (const auto& g : groups_) ++count[g];
-  size_t fewest = count.empty() ? 0 : names_.size();
-  for (const auto& [group, n] : count) fewest = std::min(fewest, n);
-  return fewest;
-}
-
 namespace {
 
 nlohmann::json finding(const SequenceBootstrap& boot, const std::string& claim, const Interval& difference,
@@ -303,17 +300,10 @@ double side_mean(const PaperFinding& f, const MetricView& v, const std::vector<s
   return sum / double(side.size());
 }
 
-bool scored_under(const SequenceBootstrap& boot, const std::vector<size_t>& side, const std::string& ablation) {
-  for (size_t m : side)
-    if (!boot.has(m, ablation)) return false;
-  return true;
-}
-
 }  // namespace
 
 bool finding_applies(const PaperFinding& f, const SequenceBootstrap& boot, const FindingSides& sides) {
-  return scored_under(boot, sides.sensvla, f.ablation) &&
-         (!f.against_baseline || scored_under(boot, sides.baseline, f.ablation));
+  return boot.has_all(sides.sensvla, f.ablation) && (!f.against_baseline || boot.has_all(sides.baseline, f.ablation));
 }
 
 double finding_difference(const PaperFinding& f, const MetricView& v, const FindingSides& sides) {

@@ -81,9 +81,11 @@ class SequenceBootstrap {
   size_t sequences() const { return names_.size(); }
   // Fewest test sequences any task group has: resampling within a group of
   // one cannot vary it, so below 2 the intervals carry no uncertainty.
-  size_t smallest_group() const;
+  size_t smallest_group() const { return smallest_group_; }
   const BootstrapOptions& options() const { return options_; }
   bool has(size_t model, const std::string& ablation) const;
+  // has() for every one of `models`.
+  bool has_all(const std::vector<size_t>& models, const std::string& ablation) const;
 
  private:
   friend class MetricView;
@@ -98,6 +100,7 @@ class SequenceBootstrap {
   std::vector<std::string> names_, groups_;  // sequence names and task groups, in one order
   std::vector<Model> models_;
   std::vector<std::vector<double>> resamples_;  // [resample][sequence]: how often it was drawn
+  size_t smallest_group_ = 0;
 };
 
 // Whether every document carries the per-sequence sums intervals need.

@@ -239,10 +239,8 @@ void demo_seeds(const ModelMetrics& d, std::ostringstream& md) {
   const auto& seeds = at(d, {"seeds"});
   const auto& summary = seeds.at("summary");
   md << "## Across training seeds\n\n"
-     << "Every model retrained with seeds";
-  std::string list;
-  for (const auto& v : summary.at("seeds")) list += (list.empty() ? " " : ", ") + std::to_string(v.get<uint64_t>());
-  md << list << " (same data, schedule and evaluation noise; the tables above are seed "
+     << "Every model retrained with seeds " << seed_list_text(summary.at("seeds").get<std::vector<uint64_t>>())
+     << " (same data, schedule and evaluation noise; the tables above are seed "
      << at(d, {"seed"}).get<uint64_t>() << "'s). Each figure is computed on every test sequence once per seed; "
         "± is the half-width of the 95 % Student-t interval of the mean over seeds, mean ± t·s/√n.\n\n"
      << seed_summary_markdown(summary) << "\n";

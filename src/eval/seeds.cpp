@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -78,6 +79,12 @@ SeedInterval across_seeds(const std::vector<double>& values, double level) {
   return i;
 }
 
+std::string seed_list_text(const std::vector<uint64_t>& seeds) {
+  std::string s;
+  for (uint64_t v : seeds) s += (s.empty() ? "" : ", ") + std::to_string(v);
+  return s;
+}
+
 std::string format_seed_interval(const SeedInterval& i, int decimals) {
   if (!std::isfinite(i.half_width)) return format_fixed(i.mean, decimals);
   return format_fixed(i.mean, decimals) + " ± " + format_fixed(i.half_width, decimals);
@@ -100,16 +107,17 @@ nlohmann::json seed_summary(const std::vector<ModelMetrics>& baselines, const st
     for (size_t k = 0; k < n; ++k) v.push_back(boot.estimate([&](const MetricView& m) { return f(m, first + k); }));
     return v;
   };
-  auto has_all = [&](size_t first, const std::string& ablation) {
-    for (size_t k = 0; k < n; ++k)
-      if (!boot.has(first + k, ablation)) return false;
-    return true;
+  auto models_from = [&](size_t first) {
+    std::vector<size_t> list;
+    for (size_t k = 0; k < n; ++k) list.push_back(first + k);
+    return list;
   };
   nlohmann::json rows = nlohmann::json::array();
   auto add_row = [&](const std::string& name, const PerModel& f, const std::string& ablation) {
     nlohmann::json row = {{"quantity", name}};
-    row["baseline"] = has_all(0, ablation) ? interval_json(across_seeds(side(0, f), level)) : nlohmann::json(nullptr);
-    row["sensvla"] = has_all(n, ablation) ? interval_json(across_seeds(side(n, f), level)) : nlohmann::json(nullptr);
+    for (const auto& [model, first] : {std::pair<const char*, size_t>{"baseline", 0}, {"sensvla", n}})
+      row[model] = boot.has_all(models_from(first), ablation) ? interval_json(across_seeds(side(first, f), level))
+                                                              : nlohmann::json(nullptr);
     rows.push_back(row);
   };
   nlohmann::json names = {{"ablations", nlohmann::json::object()}};
@@ -145,9 +153,7 @@ nlohmann::json seed_summary(const std::vector<ModelMetrics>& baselines, const st
 
 std::string seed_summary_markdown(const nlohmann::json& summary) {
   std::ostringstream s;
-  const auto seeds = summary.at("seeds").get<std::vector<uint64_t>>();
-  std::string seed_list;
-  for (auto v : seeds) seed_list += (seed_list.empty() ? "" : ", ") + std::to_string(v);
+  const std::string seed_list = seed_list_text(summary.at("seeds").get<std::vector<uint64_t>>());
   s << "| quantity | baseline (mean ± " << format_fixed(100 * summary.at("level").get<double>(), 0)
     << " %) | baseline per seed | sensVLA (mean ± " << format_fixed(100 * summary.at("level").get<double>(), 0)
     << " %) | sensVLA per seed |\n|---|---:|---:|---:|---:|\n";

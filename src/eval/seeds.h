@@ -34,6 +34,9 @@ struct SeedInterval {
 // BadInput when `values` is empty.
 SeedInterval across_seeds(const std::vector<double>& values, double level = 0.95);
 
+// "0, 1, 2".
+std::string seed_list_text(const std::vector<uint64_t>& seeds);
+
 // "1.234 ± 0.056" (or "1.234" for one seed).
 std::string format_seed_interval(const SeedInterval& i, int decimals);
 
