@@ -362,16 +362,13 @@ void train_seeds(DemoRun& run, const std::string& model) {
 // The paper's findings on the test split, each decided by its 95 % interval
 // from resampling the test sequences (eval/bootstrap.h) for the mean of the
 // models trained with every seed; the same resamples give the report's
-// intervals. base[k] and ours[k] are seed k's metrics.
-nlohmann::json check_findings(const DemoRun& run, const std::vector<nlohmann::json>& base,
-                              const std::vector<nlohmann::json>& ours) {
-  std::vector<eval::ModelMetrics> models;
+// intervals. base[k] and ours[k] are seed k's runs.
+nlohmann::json check_findings(const std::vector<eval::ModelMetrics>& base, const std::vector<eval::ModelMetrics>& ours) {
+  std::vector<eval::ModelMetrics> models(base);
+  models.insert(models.end(), ours.begin(), ours.end());
   std::vector<size_t> b, o;
-  auto source = [&](const char* model, size_t k) {
-    return fs::path(run.eval_dir(model, run.seeds()[k])).lexically_relative(run.out).string() + "/metrics.json";
-  };
-  for (size_t k = 0; k < base.size(); ++k) b.push_back(models.size()), models.push_back({"baseline", source("baseline", k), &base[k]});
-  for (size_t k = 0; k < ours.size(); ++k) o.push_back(models.size()), models.push_back({"sensVLA", source("sensvla", k), &ours[k]});
+  for (size_t k = 0; k < base.size(); ++k) b.push_back(k);
+  for (size_t k = 0; k < ours.size(); ++k) o.push_back(base.size() + k);
   const eval::SequenceBootstrap boot(models);
   return eval::paper_findings(models, boot, b, o);
 }
@@ -381,8 +378,9 @@ nlohmann::json check_findings(const DemoRun& run, const std::vector<nlohmann::js
 // for all; then the paper's findings checked on the seeds' mean, and the
 // spread across seeds.
 void evaluate_models(DemoRun& run) {
+  const std::vector<uint64_t> seeds = run.seeds();
   std::map<std::string, std::vector<nlohmann::json>> metrics;
-  for (uint64_t seed : run.seeds()) {
+  for (uint64_t seed : seeds) {
     for (const char* model : kModels) {
       const fs::path train_dir = run.train_dir(model, seed);
       eval::EvalOptions eo;
@@ -399,16 +397,19 @@ void evaluate_models(DemoRun& run) {
     }
   }
   for (const char* model : kModels) run.doc["eval"][model] = metrics[model][0];
-  run.doc["findings"] = check_findings(run, metrics["baseline"], metrics["sensvla"]);
-  if (run.seeds().size() > 1) {
-    run.doc["seeds"]["first_seed_findings"] =
-        check_findings(run, {metrics["baseline"][0]}, {metrics["sensvla"][0]});
-    std::vector<eval::ModelMetrics> base, ours;
-    for (size_t k = 0; k < run.seeds().size(); ++k) {
-      base.push_back({"baseline", run.eval_dir("baseline", run.seeds()[k]) + "/metrics.json", &metrics["baseline"][k]});
-      ours.push_back({"sensVLA", run.eval_dir("sensvla", run.seeds()[k]) + "/metrics.json", &metrics["sensvla"][k]});
-    }
-    run.doc["seeds"]["summary"] = eval::seed_summary(base, ours, run.seeds());
+  // Each run's metrics, named by its file under OUT.
+  auto runs = [&](const char* model, const char* name) {
+    std::vector<eval::ModelMetrics> list;
+    for (size_t k = 0; k < seeds.size(); ++k)
+      list.push_back({name, fs::path(run.eval_dir(model, seeds[k])).lexically_relative(run.out).string() + "/metrics.json",
+                      &metrics[model][k]});
+    return list;
+  };
+  const std::vector<eval::ModelMetrics> base = runs("baseline", "baseline"), ours = runs("sensvla", "sensVLA");
+  run.doc["findings"] = check_findings(base, ours);
+  if (seeds.size() > 1) {
+    run.doc["seeds"]["first_seed_findings"] = check_findings({base[0]}, {ours[0]});
+    run.doc["seeds"]["summary"] = eval::seed_summary(base, ours, seeds);
   }
 }
 
@@ -523,9 +524,7 @@ nlohmann::json run_demo(const DemoOptions& options) {
              [&] { pretrain_bev(run); });
   const std::string steps =
       scale.train_steps > 0 ? std::to_string(scale.train_steps) + " steps" : std::string("config epochs");
-  std::string seed_list;
-  for (uint64_t seed : run.seeds()) seed_list += (seed_list.empty() ? "" : ", ") + std::to_string(seed);
-  const std::string seeds_text = run.seeds().size() > 1 ? ", seeds " + seed_list : ", seed " + seed_list;
+  const std::string seeds_text = (run.seeds().size() > 1 ? ", seeds " : ", seed ") + eval::seed_list_text(run.seeds());
   if (run.seeds().size() > 1) run.doc["seeds"] = {{"seeds", run.seeds()}, {"train", nlohmann::json::object()}};
   for (const char* model : kModels)
     stages.run(model, "train (" + steps + ", tiny config" + seeds_text + ")", [&] { train_seeds(run, model); });
