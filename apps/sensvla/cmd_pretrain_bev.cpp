@@ -15,7 +15,6 @@
 #include "command.h"
 #include "flag_text.h"
 #include "core/config.h"
-#include "core/error.h"
 #include "core/format.h"
 #include "lidar/bev_pretrain_run.h"
 
@@ -55,9 +54,7 @@ void run_pretrain(PretrainArgs& a) {
   o.steps = flag_int(a.steps, "--steps", o.steps);
   o.batch = flag_int(a.batch, "--batch", o.batch);
   o.lr = flag_real(a.lr, "--lr", o.lr);
-  const int64_t seed = flag_int(a.seed, "--seed", 0);
-  if (seed < 0) throw_bad_input("--seed: expected a non-negative integer, got " + std::to_string(seed));
-  o.seed = static_cast<uint64_t>(seed);
+  o.seed = flag_seed(a.seed, "--seed");
   o.val_every = flag_int(a.val_every, "--val-every", o.val_every);
   o.val_samples = flag_int(a.val_samples, "--val-samples", o.val_samples);
   o.workers = static_cast<int>(flag_int(a.workers, "--workers", o.workers));

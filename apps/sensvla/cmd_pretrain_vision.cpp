@@ -12,7 +12,6 @@
 
 #include "command.h"
 #include "flag_text.h"
-#include "core/error.h"
 #include "vlm/vision_pretrain.h"
 
 namespace sensvla::cli {
@@ -30,9 +29,7 @@ void run(VisionArgs& a) {
   o.steps = flag_int(a.steps, "--steps", o.steps);
   o.batch = flag_int(a.batch, "--batch", o.batch);
   o.lr = flag_real(a.lr, "--lr", o.lr);
-  const int64_t seed = flag_int(a.seed, "--seed", 0);
-  if (seed < 0) throw_bad_input("--seed: expected a non-negative integer, got " + a.seed);
-  o.seed = static_cast<uint64_t>(seed);
+  o.seed = flag_seed(a.seed, "--seed");
   o.frame_stride = flag_int(a.stride, "--frame-stride", o.frame_stride);
   o.max_pixels = flag_int(a.max_pixels, "--max-pixels", o.max_pixels);
   o.val_frames = flag_int(a.val_frames, "--val-frames", o.val_frames);

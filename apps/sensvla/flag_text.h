@@ -42,4 +42,11 @@ inline double flag_real(const std::string& text, const char* flag, double fallba
                                     [](const std::string& t, size_t* used) { return std::stod(t, used); });
 }
 
+// A seed: 0 when not given; BadInput unless a non-negative integer.
+inline uint64_t flag_seed(const std::string& text, const char* flag) {
+  const int64_t seed = flag_int(text, flag, 0);
+  if (seed < 0) throw_bad_input(std::string(flag) + ": expected a non-negative integer, got " + text);
+  return static_cast<uint64_t>(seed);
+}
+
 }  // namespace sensvla::cli
