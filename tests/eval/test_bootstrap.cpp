@@ -11,8 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
 #include "eval/bootstrap.h"
 #include "eval/metrics.h"
+#include "eval/seeds.h"
 #include "test_util.h"
 
 namespace sensvla::eval {
@@ -47,7 +49,7 @@ nlohmann::json synthetic_eval(const std::vector<double>& sigma2, double scale, s
 }
 
 double vx_of_group(const SequenceBootstrap& boot, size_t model, const std::string& group = "loading") {
-  return boot.interval([&](const MetricView& v) { return v.figure(model, "full", group, "vx"); }).estimate;
+  return boot.estimate([&](const MetricView& v) { return v.figure(model, "full", group, "vx"); });
 }
 
 Interval vx_of(const SequenceBootstrap& boot, size_t model) {
@@ -126,12 +128,6 @@ TEST(Bootstrap, ModelsOnOtherSequencesOrWithoutSumsAreRefused) {
   EXPECT_TRUE(has_sequence_sums({{"a", "a.json", &a}}));
 }
 
-}  // namespace
-}  // namespace sensvla::eval
-
-namespace sensvla::eval {
-namespace {
-
 TEST(Bootstrap, OneTestSequenceInAGroupDecidesNoFinding) {
   // Two sequences: one loading, one driving. sensVLA (b) is far better, but
   // a group of one cannot be resampled, so the interval is a point.
@@ -153,15 +149,7 @@ TEST(Bootstrap, OneTestSequenceInAGroupDecidesNoFinding) {
   EXPECT_EQ(paper_findings(four, boot4, 0, 1)[0]["verdict"], "holds");
 }
 
-}  // namespace
-}  // namespace sensvla::eval
-
 // Training seeds (eval/seeds.h) and the findings on the seeds' mean.
-#include "core/error.h"
-#include "eval/seeds.h"
-
-namespace sensvla::eval {
-namespace {
 
 TEST(Seeds, StudentQuantilesAreTheTabulatedOnes) {
   EXPECT_DOUBLE_EQ(student_t_quantile(0.95, 1), 12.706);
